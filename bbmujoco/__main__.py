@@ -1,0 +1,7 @@
+"""``python -m bbmujoco``: the command line."""
+
+import sys
+
+from bbmujoco.cli import main
+
+sys.exit(main())

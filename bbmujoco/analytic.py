@@ -1,0 +1,77 @@
+"""The seed's analytic ball-and-beam model (report section 1.2-1.3, appendix C.4-C.5).
+
+With the linkage Jacobians alpha' = d alpha/d theta and beta' = d beta/d theta,
+
+    J_theta = JM + JG + (J + Jb + M r^2 + ML L^2) alpha'^2 + JL beta'^2
+    J_theta theta_dd = -1/2 dJ_theta/dtheta theta_d^2
+                       - g [(M r + Mb L/2 + ML L) d(sin alpha)/dtheta + MG d/2 cos theta]
+                       + kv V - kb theta_d
+    (J/R^2 + M) r_dd = M r alpha_d^2 - M g sin alpha
+
+With the seed's closed-form kinematics this is exactly ``ddottheta.m`` / ``ddotr.m``
+(alpha' = d/L cos theta, beta' = d/A sin theta); with the exact kinematics it is the same
+Lagrangian on the true four-bar. Off the beam (r < 0 or r > L) the seed sets r_dd = 0 and
+takes r = 0 in the gear equation (the ball's mass leaves the load; its spin inertia J stays,
+as in ``ddottheta.m``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bbmujoco import kinematics as kin
+from bbmujoco.params import BallBeamParams
+
+
+def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_]:
+    """True where the ball is on the beam, 0 <= r <= L (the seed's test, inclusive)."""
+    r = np.asarray(r, dtype=float)
+    return (r >= 0.0) & (r <= p.beam_length)
+
+
+def derivatives(
+    p: BallBeamParams, x: ArrayLike, voltage: ArrayLike, kinematics: str = "closed-form"
+) -> NDArray[np.float64]:
+    """Time derivative of the state ``x = [theta, theta_dot, r, r_dot]`` at voltage V.
+
+    Parameters
+    ----------
+    p : BallBeamParams
+        Parameters.
+    x : array_like, shape (4,) or (..., 4)
+        State(s): rad, rad/s, m, m/s.
+    voltage : array_like
+        Motor terminal voltage(s), V, broadcast against ``x[..., 0]``.
+    kinematics : {"closed-form", "exact"}
+        Linkage kinematics; the seed's closed form by default.
+
+    Returns
+    -------
+    ndarray, shape like ``x``
+        ``[theta_dot, theta_dd, r_dot, r_dd]``.
+    """
+    x = np.asarray(x, dtype=float)
+    th, thd, r, rd = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
+    lk = kin.linkage(p, th, kinematics)
+    M, J, R = p.ball_mass, p.ball_inertia, p.ball_radius
+    L, d = p.beam_length, p.gear_length
+    on = on_beam(p, r)
+    r_load = np.where(on, r, 0.0)
+    beam_inertia = J + p.beam_inertia + M * r_load**2 + p.lever_mass * L**2
+    j_theta = (
+        p.motor_inertia
+        + p.gear_inertia
+        + beam_inertia * lk.dalpha**2
+        + p.lever_inertia * lk.dbeta**2
+    )
+    coriolis = -(beam_inertia * lk.dalpha * lk.ddalpha + p.lever_inertia * lk.dbeta * lk.ddbeta)
+    gravity = p.g * (
+        (M * r_load + p.beam_mass * L / 2.0 + p.lever_mass * L) * lk.dsin_alpha
+        + p.gear_mass * d / 2.0 * np.cos(th)
+    )
+    torque = p.kv * np.asarray(voltage, dtype=float) - p.kb * thd
+    thdd = (coriolis * thd**2 - gravity + torque) / j_theta
+    alpha_dot = lk.dalpha * thd
+    rdd = np.where(on, (M * r * alpha_dot**2 - M * p.g * np.sin(lk.alpha)) / (J / R**2 + M), 0.0)
+    return np.stack([thd, thdd, rd, rdd], axis=-1)

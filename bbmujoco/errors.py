@@ -1,0 +1,8 @@
+"""The one exception type for a user's mistake (bad parameter, path, reference, ...)."""
+
+
+class UserError(ValueError):
+    """A bad input from the user: the message names the value and what is allowed.
+
+    The command line prints the message on one line and exits with status 2.
+    """

@@ -1,0 +1,188 @@
+"""Plants behind one small interface: reset to a minimal state, hold a voltage, read the state.
+
+* :class:`MujocoPlant`: the MJCF machine stepped by MuJoCo.
+* :class:`AnalyticPlant`: the seed's ODE (:mod:`bbmujoco.analytic`), fixed-step RK4.
+
+The simulation loop, the controllers and the plots never know which one they drive.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bbmujoco import analytic
+from bbmujoco.kinematics import KINEMATICS
+from bbmujoco.model import load_model
+from bbmujoco.params import BallBeamParams
+from bbmujoco.state import StateMap
+
+MODELS = ("mujoco", "ode")
+
+
+class Plant(Protocol):
+    """What the simulation loop needs of a plant."""
+
+    params: BallBeamParams
+    #: integration (physics) step, s
+    timestep: float
+
+    def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
+        """Put the plant in minimal state ``x0`` at time 0."""
+
+    def advance(self, voltage: float, nsteps: int) -> None:
+        """Hold ``voltage`` (V) over ``nsteps`` integration steps."""
+
+    def state(self) -> NDArray[np.float64]:
+        """The minimal state ``[theta, theta_dot, r, r_dot]``."""
+
+    @property
+    def time(self) -> float:
+        """Simulated time since the last reset, s."""
+
+
+class SimulationDiverged(RuntimeError):
+    """The physics produced a non-finite state or MuJoCo raised a warning."""
+
+
+class MujocoPlant:
+    """The MuJoCo model of the machine.
+
+    Parameters
+    ----------
+    params : BallBeamParams
+        Parameters applied to the MJCF.
+    motor : {"callback", "native"}
+        Our callback actuator (default) or MuJoCo's native ``dcmotor``.
+    timestep : float
+        Physics step, s.
+    """
+
+    def __init__(
+        self, params: BallBeamParams, motor: str = "callback", timestep: float = 0.001
+    ) -> None:
+        self.params = params
+        self.motor = motor
+        self.timestep = timestep
+        self.model = load_model(params, motor=motor, timestep=timestep)
+        self.data = mujoco.MjData(self.model)
+        self.map = StateMap(self.model, params)
+
+    def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
+        """Set the minimal state (closed loop, ball at contact equilibrium) at t = 0."""
+        self.map.set(self.data, x0, voltage)
+        self.data.time = 0.0
+
+    def advance(self, voltage: float, nsteps: int) -> None:
+        """Hold ``voltage`` over ``nsteps`` physics steps (one C call)."""
+        self.data.ctrl[0] = voltage
+        mujoco.mj_step(self.model, self.data, nstep=nsteps)
+        self.check()
+
+    def check(self) -> None:
+        """Raise :class:`SimulationDiverged` on any MuJoCo warning or non-finite state."""
+        warned = [
+            (mujoco.mjtWarning(i).name, int(w.number))
+            for i, w in enumerate(self.data.warning)
+            if w.number
+        ]
+        if warned:
+            name, count = warned[0]
+            raise SimulationDiverged(f"MuJoCo warned {name} ({count}x) at t={self.data.time:.3f} s")
+
+    def state(self) -> NDArray[np.float64]:
+        """The minimal state read back from qpos/qvel."""
+        return self.map.get(self.data)
+
+    def loop_gap(self) -> float:
+        """Current loop-closure error, m."""
+        return self.map.loop_gap(self.data)
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return float(self.data.time)
+
+
+class AnalyticPlant:
+    """The seed's ODE integrated by fixed-step fourth-order Runge-Kutta.
+
+    Parameters
+    ----------
+    params : BallBeamParams
+        Parameters.
+    kinematics : {"closed-form", "exact"}
+        The seed's closed-form linkage (default, reproduces its tables) or the exact one.
+    timestep : float
+        Integration step, s.
+    """
+
+    def __init__(
+        self, params: BallBeamParams, kinematics: str = "closed-form", timestep: float = 0.001
+    ) -> None:
+        if kinematics not in KINEMATICS:
+            raise ValueError(f"kinematics must be one of {', '.join(KINEMATICS)}")
+        self.params = params
+        self.kinematics = kinematics
+        self.timestep = timestep
+        self._x = np.zeros(4)
+        self._steps = 0
+
+    def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
+        """Set the state at t = 0 (``voltage`` is unused: the ODE has no actuator state)."""
+        self._x = np.asarray(x0, dtype=float).copy()
+        self._steps = 0
+
+    def _f(self, x: NDArray[np.float64], voltage: float) -> NDArray[np.float64]:
+        return analytic.derivatives(self.params, x, voltage, self.kinematics)
+
+    def advance(self, voltage: float, nsteps: int) -> None:
+        """Integrate ``nsteps`` RK4 steps at constant ``voltage``."""
+        h, x = self.timestep, self._x
+        for _ in range(nsteps):
+            k1 = self._f(x, voltage)
+            k2 = self._f(x + 0.5 * h * k1, voltage)
+            k3 = self._f(x + 0.5 * h * k2, voltage)
+            k4 = self._f(x + h * k3, voltage)
+            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if not np.all(np.isfinite(x)):
+            raise SimulationDiverged(f"the analytic model diverged at t={self.time:.3f} s")
+        self._x = x
+        self._steps += nsteps
+
+    def state(self) -> NDArray[np.float64]:
+        """The current state (a copy)."""
+        return self._x.copy()
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self._steps * self.timestep
+
+
+def make_plant(
+    model: str,
+    params: BallBeamParams,
+    *,
+    timestep: float = 0.001,
+    motor: str = "callback",
+    kinematics: str = "closed-form",
+) -> Plant:
+    """Build the plant named ``model`` ("mujoco" or "ode")."""
+    if model == "mujoco":
+        return MujocoPlant(params, motor=motor, timestep=timestep)
+    if model == "ode":
+        return AnalyticPlant(params, kinematics=kinematics, timestep=timestep)
+    raise ValueError(f"model must be one of {', '.join(MODELS)}, got {model!r}")
+
+
+def steps_per(period: float, timestep: float) -> int:
+    """Whole integration steps in ``period``; raise if the period is not a multiple of the step."""
+    n = round(period / timestep)
+    if n < 1 or not math.isclose(n * timestep, period, rel_tol=1e-9):
+        raise ValueError(f"period {period} s is not a whole number of {timestep} s steps")
+    return n

@@ -1,0 +1,99 @@
+"""``bbmujoco reproduce``: run every experiment on both models and write ``report.md``."""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from bbmujoco.errors import UserError
+from bbmujoco.experiments import EXPERIMENTS, Experiment, Outcome
+from bbmujoco.params import BallBeamParams
+
+MODELS = ("ode", "mujoco")
+
+
+def _fmt(value: float) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    return f"{value:.4g}"
+
+
+def _section(exp: Experiment, outcomes: dict[str, Outcome]) -> list[str]:
+    lines = [f"## {exp.id}: {exp.title} (seed Fig. {exp.seed_figure})", "", exp.description, ""]
+    lines += ["| quantity | seed | analytic | MuJoCo |", "|---|---|---|---|"]
+    for q in exp.quantities:
+        cells = [_fmt(outcomes[m].values.get(q.key, math.nan)) for m in MODELS]
+        lines.append(f"| {q.label} | {q.seed} | {cells[0]} | {cells[1]} |")
+    data = [f"`data/{exp.id}_{m}_{name}.npz`" for m in MODELS for name in outcomes[m].runs]
+    if data:
+        lines += ["", "Runs: " + ", ".join(data)]
+    return lines + [""]
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    width = 30
+    filled = width * done // total
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<24}")
+    sys.stderr.flush()
+    if done == total:
+        sys.stderr.write("\n")
+
+
+def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, dict[str, Outcome]]:
+    """Run the study into ``out`` (``report.md``, ``data/*.npz``); return the outcomes.
+
+    The report is built in a temporary folder beside ``out`` and moved into place at the end,
+    so an interrupted or failed study leaves no half-written report.
+    """
+    parent = out.resolve().parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise UserError(f"output folder {str(out)!r} cannot be created in {str(parent)!r}")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"output path {str(out)!r} exists and is not a folder")
+    work = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}."))
+    try:
+        (work / "data").mkdir()
+        results: dict[str, dict[str, Outcome]] = {}
+        total = len(EXPERIMENTS) * len(MODELS)
+        for i, exp in enumerate(EXPERIMENTS):
+            results[exp.id] = {}
+            for j, model in enumerate(MODELS):
+                _progress(2 * i + j, total, f"{exp.id} {model}")
+                outcome = exp.measure(p, model, quick)
+                for name, run in outcome.runs.items():
+                    run.save(work / "data" / f"{exp.id}_{model}_{name}.npz")
+                results[exp.id][model] = outcome
+        _progress(total, total, "done")
+        lines = ["# The ball-and-beam study, reproduced", ""]
+        lines += [f"Quick run: {quick}. Analytic = the seed's ODE; MuJoCo = the MJCF machine.", ""]
+        for exp in EXPERIMENTS:
+            lines += _section(exp, results[exp.id])
+        (work / "report.md").write_text("\n".join(lines))
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(work, out)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    print(summary_table(results))
+    print(f"report: {out / 'report.md'}")
+    return results
+
+
+def summary_table(results: dict[str, dict[str, Outcome]]) -> str:
+    """A plain-text table: experiment, quantity, seed, analytic, MuJoCo."""
+    rows = [("exp", "quantity", "seed", "analytic", "MuJoCo")]
+    for exp in EXPERIMENTS:
+        if exp.id not in results:
+            continue
+        for q in exp.quantities:
+            vals = [_fmt(results[exp.id][m].values.get(q.key, math.nan)) for m in MODELS]
+            rows.append((exp.id, q.label, q.seed, *vals))
+    widths = [max(len(r[c]) for r in rows) for c in range(5)]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows
+    )

@@ -1,0 +1,130 @@
+"""Mapping between the minimal state ``x = [theta, theta_dot, r, r_dot]`` and MuJoCo's qpos/qvel.
+
+Setting a state closes the four-bar exactly (exact kinematics, consistent rates) and puts the
+ball in rolling contact at its contact equilibrium: the small penetration at which MuJoCo's
+contact sees no normal acceleration of the ball relative to the beam, spinning so that its
+contact point (which MuJoCo places midway through the penetration) does not slip. Reading a state
+back projects the ball centre on the beam: r along it, and its rate including the beam's turn.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import brentq
+
+from bbmujoco import kinematics as kin
+from bbmujoco.analytic import on_beam
+from bbmujoco.model import Indices
+from bbmujoco.params import BallBeamParams
+
+
+class StateMap:
+    """Set and read the minimal state of one MuJoCo model.
+
+    Parameters
+    ----------
+    m : mujoco.MjModel
+        A model built by :func:`bbmujoco.model.load_model` from ``p``.
+    p : BallBeamParams
+        The parameters the model was built from.
+    """
+
+    def __init__(self, m: mujoco.MjModel, p: BallBeamParams) -> None:
+        self.m = m
+        self.p = p
+        self.idx = Indices.of(m)
+
+    # --- writing ---------------------------------------------------------------------
+    def _set_linkage(self, d: mujoco.MjData, theta: float, theta_dot: float) -> kin.Linkage:
+        lk = kin.exact(self.p, theta)
+        i = self.idx
+        d.qpos[i.beam] = lk.alpha
+        d.qpos[i.gear] = theta
+        d.qpos[i.lever] = -(lk.beta + theta)
+        d.qvel[i.beam_dof] = lk.dalpha * theta_dot
+        d.qvel[i.gear_dof] = theta_dot
+        d.qvel[i.lever_dof] = -(lk.dbeta + 1.0) * theta_dot
+        return lk
+
+    def _set_ball(
+        self, d: mujoco.MjData, alpha: float, alpha_dot: float, r: float, r_dot: float, h: float
+    ) -> None:
+        """Ball centre at ``r`` along the beam and ``h`` normal to its centre path (m)."""
+        i = self.idx
+        et = np.array([np.cos(alpha), np.sin(alpha)])
+        en = np.array([-np.sin(alpha), np.cos(alpha)])
+        c = r * et + h * en
+        c_dot = (r_dot - h * alpha_dot) * et + r * alpha_dot * en
+        contact_radius = self.p.ball_radius + h / 2.0  # midway through the penetration -h
+        d.qpos[i.ball_x], d.qpos[i.ball_z] = c
+        d.qvel[i.ball_x_dof], d.qvel[i.ball_z_dof] = c_dot
+        d.qvel[i.ball_spin_dof] = alpha_dot - r_dot / contact_radius
+
+    def _normal_acceleration(self, d: mujoco.MjData) -> float:
+        """Ball's normal acceleration relative to the beam surface, as MuJoCo's contact sees it.
+
+        That is ``J qacc`` of the contact's normal row: the ball centre's acceleration along
+        the beam normal less that of the beam's material point under it, without the
+        velocity-product (Coriolis, centripetal) terms that MuJoCo's constraints leave out.
+        At rest it is the geometric normal acceleration; this is the residual whose root is
+        the contact equilibrium in MuJoCo's own constraint model (m/s^2).
+        """
+        i = self.idx
+        alpha = d.qpos[i.beam]
+        et = np.array([np.cos(alpha), np.sin(alpha)])
+        en = np.array([-np.sin(alpha), np.cos(alpha)])
+        c = np.array([d.qpos[i.ball_x], d.qpos[i.ball_z]])
+        c_dd = np.array([d.qacc[i.ball_x_dof], d.qacc[i.ball_z_dof]])
+        return float(c_dd @ en - d.qacc[i.beam_dof] * (c @ et))
+
+    def set(self, d: mujoco.MjData, x: ArrayLike, voltage: float = 0.0) -> float:
+        """Write the minimal state ``x`` into ``d`` (qpos, qvel, ctrl) and run ``mj_forward``.
+
+        Returns the ball's normal offset h (m, negative: penetration) at contact equilibrium,
+        0 when the ball is off the beam.
+        """
+        theta, theta_dot, r, r_dot = (float(v) for v in np.asarray(x, dtype=float))
+        mujoco.mj_resetData(self.m, d)
+        d.ctrl[0] = voltage
+        lk = self._set_linkage(d, theta, theta_dot)
+        alpha, alpha_dot = float(lk.alpha), float(lk.dalpha * theta_dot)
+
+        def residual(h: float) -> float:
+            self._set_ball(d, alpha, alpha_dot, r, r_dot, h)
+            mujoco.mj_forward(self.m, d)
+            return self._normal_acceleration(d)
+
+        h = 0.0
+        if on_beam(self.p, r) and residual(0.0) < 0.0:
+            deep = -1e-5
+            while residual(deep) < 0.0:
+                deep *= 4.0
+                if deep < -0.1 * self.p.ball_radius:
+                    raise RuntimeError(
+                        f"no contact equilibrium for the ball at r={r} (state {list(x)})"
+                    )
+            h = brentq(residual, deep, 0.0, xtol=1e-15, rtol=1e-14)
+        residual(h)
+        return h
+
+    # --- reading ---------------------------------------------------------------------
+    def get(self, d: mujoco.MjData) -> NDArray[np.float64]:
+        """Read the minimal state ``[theta, theta_dot, r, r_dot]`` from ``d``."""
+        i = self.idx
+        alpha, alpha_dot = d.qpos[i.beam], d.qvel[i.beam_dof]
+        ca, sa = np.cos(alpha), np.sin(alpha)
+        cx, cz = d.qpos[i.ball_x], d.qpos[i.ball_z]
+        vx, vz = d.qvel[i.ball_x_dof], d.qvel[i.ball_z_dof]
+        r = cx * ca + cz * sa
+        h = -cx * sa + cz * ca
+        r_dot = vx * ca + vz * sa + alpha_dot * h
+        return np.array([d.qpos[i.gear], d.qvel[i.gear_dof], r, r_dot])
+
+    def loop_gap(self, d: mujoco.MjData) -> float:
+        """Distance between the lever's far end and the beam's free end, m (needs kinematics)."""
+        lever, beam = self.m.body("lever").id, self.m.body("beam").id
+        lever_end = d.xpos[lever] + d.xmat[lever].reshape(3, 3) @ [0, 0, self.p.lever_length]
+        beam_end = d.xpos[beam] + d.xmat[beam].reshape(3, 3) @ [self.p.beam_length, 0, 0]
+        return float(np.linalg.norm(lever_end - beam_end))

@@ -1,0 +1,114 @@
+<!--
+  Ball and beam driven by a geared DC motor through a four-bar linkage (bbmujoco).
+
+  World frame: x along the level beam toward its free end, z up, origin at the beam pivot.
+  Every hinge turns about -y, so a positive angle is counter-clockwise seen from -y (from the
+  front): the beam hinge reads alpha (free end up), the gear hinge reads theta (the motor's
+  output angle), the lever hinge, relative to the gear arm, reads -(beta + theta).
+
+  The values are the seed's defaults (bbsetup.m); bbmujoco applies a BallBeamParams to this
+  file through MjSpec, and a test holds the two equal.
+-->
+<mujoco model="ballbeam">
+  <compiler angle="radian" autolimits="true"/>
+
+  <!-- 1 ms physics; implicitfast treats the motor's back-emf damping implicitly. -->
+  <option timestep="0.001" integrator="implicitfast"/>
+
+  <default>
+    <default class="ballbeam">
+      <joint type="hinge" axis="0 -1 0" damping="0" armature="0" limited="false"/>
+      <!-- Stiff contact and loop closure: MuJoCo's default solimp is a few per cent soft,
+           which lets the ball's weight reach the beam only partly (see MUJOCO-NOTES). -->
+      <equality solref="0.002 1" solimp="0.9999 0.9999 0.001"/>
+      <default class="visual">
+        <geom contype="0" conaffinity="0" group="2" density="0"/>
+      </default>
+      <default class="contact">
+        <geom contype="1" conaffinity="1" group="0" condim="3" friction="1 0 0"
+              solref="0.002 1" solimp="0.9999 0.9999 0.001" density="0"/>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="aluminium" rgba="0.75 0.77 0.8 1"/>
+    <material name="steel" rgba="0.55 0.57 0.6 1" specular="0.8" shininess="0.8"/>
+    <material name="dark" rgba="0.15 0.15 0.17 1"/>
+    <material name="marker" rgba="0.9 0.2 0.15 0.8"/>
+  </asset>
+
+  <worldbody>
+    <!-- Beam: 1 m aluminium tube hinged at its left end; the ball's centre path (z = 0 in
+         the beam frame) runs through the pivot, so the top surface is one ball radius below. -->
+    <body name="beam" childclass="ballbeam">
+      <joint name="beam_hinge"/>
+      <inertial pos="0.5 0 0" mass="0.301" diaginertia="1e-08 0.02475 0.02475"/>
+      <geom name="beam_surface" class="contact" type="box" size="0.5 0.0127 0.00635"
+            pos="0.5 0 -0.02135" material="aluminium"/>
+      <geom name="pivot" class="visual" type="cylinder" size="0.012 0.02" pos="0 0 -0.02135"
+            zaxis="0 1 0" material="dark"/>
+    </body>
+
+    <!-- Gear arm on the motor shaft, hinged below the beam's free end at (L - d, -A). The
+         motor and gearbox inertia JM is the joint's armature. -->
+    <body name="gear" childclass="ballbeam" pos="0.97 0 -0.2">
+      <joint name="gear_hinge" armature="1.3184e-05"/>
+      <inertial pos="0.015 0 0" mass="0.009020156" diaginertia="1e-08 0.0020006765149 0.0020006765149"/>
+      <geom name="gear_arm" class="visual" type="capsule" size="0.005" fromto="0 0 0 0.03 0 0"
+            material="dark"/>
+      <geom name="motor_housing" class="visual" type="cylinder" size="0.011 0.02" pos="0 0.03 0"
+            zaxis="0 1 0" material="dark"/>
+      <!-- Lever: a 0.2 m rod from the gear tip to the beam's free end. -->
+      <body name="lever" pos="0.03 0 0">
+        <joint name="lever_hinge"/>
+        <inertial pos="0 0 0.1" mass="0.060134" diaginertia="0.000200452 0.000200452 1e-08"/>
+        <geom name="lever_rod" class="visual" type="capsule" size="0.004" fromto="0 0 0 0 0 0.2"
+              material="aluminium"/>
+      </body>
+    </body>
+
+    <!-- Steel ball, kept in the beam's vertical plane by a planar joint set (slide x, slide z,
+         spin about -y); it rolls on the beam through contact friction. -->
+    <body name="ball" childclass="ballbeam">
+      <joint name="ball_x" type="slide" axis="1 0 0"/>
+      <joint name="ball_z" type="slide" axis="0 0 1"/>
+      <joint name="ball_spin"/>
+      <inertial pos="0 0 0" mass="0.11" diaginertia="9.99e-06 9.99e-06 9.99e-06"/>
+      <geom name="ball" class="contact" type="sphere" size="0.015" material="steel"/>
+    </body>
+
+    <!-- The seed's "ball tracking point": where the controller wants the ball (set by the
+         simulation from the reference; purely visual). -->
+    <body name="reference_marker" mocap="true" pos="0.5 0 -0.03">
+      <geom name="reference_marker" class="visual" type="cylinder" size="0.008 0.004" zaxis="0 1 0"
+            material="marker" contype="0" conaffinity="0" group="2"/>
+    </body>
+  </worldbody>
+
+  <equality>
+    <!-- The four-bar loop: the lever's far end is pinned to the beam's free end. Built in the
+         closed pose (qpos0), so the compiler derives the beam-side anchor. -->
+    <connect name="loop_closure" class="ballbeam" body1="lever" body2="beam" anchor="0 0 0.2"/>
+  </equality>
+
+  <actuator>
+    <!-- Voltage-driven DC motor at the gear: T = eta km (V - ke theta_dot) / RM. MuJoCo's
+         dcmotor has no gearbox efficiency, so eta is folded into an effective resistance
+         RM ke / (eta km) with K = ke (its torque is K (V - K omega) / R). bbmujoco swaps this
+         for its own callback actuator unless --motor native. -->
+    <dcmotor name="gear_motor" joint="gear_hinge" motorconst="0.1704083229064738 0.1704083229064738"
+             resistance="1.4740742287899096"/>
+  </actuator>
+
+  <sensor>
+    <!-- Encoder: the gear angle. Ultrasonic: the ball centre in the beam frame (x is r). -->
+    <jointpos name="encoder" joint="gear_hinge"/>
+    <framepos name="ball_position" objtype="body" objname="ball" reftype="body" refname="beam"/>
+  </sensor>
+
+  <keyframe>
+    <!-- Level beam, gear at theta = 0, ball resting at mid-beam. -->
+    <key name="level" qpos="0 0 0 0.5 0 0"/>
+  </keyframe>
+</mujoco>

@@ -1,0 +1,110 @@
+"""The command line as a user runs it: outputs, and one-line errors with exit status 2."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from bbmujoco.cli import main
+from bbmujoco.run import Run
+
+
+def run_cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "bbmujoco", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+@pytest.mark.parametrize("model", ["mujoco", "ode"])
+def test_simulate_writes_the_run(tmp_path, model):
+    out = tmp_path / "run.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                model,
+                "--voltage",
+                "0",
+                "--r0",
+                "0.5",
+                "--duration",
+                "3",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    run = Run.load(out)
+    assert run.x.shape == (run.t.size, 4) and run.u.shape == run.t.shape
+    assert np.all(np.diff(run.t) <= 0.01 + 1e-12)  # 100 Hz or finer
+    assert 2.0 < run.t_ball_off < 3.0  # E2: the ball rolls off the free end
+    assert run.t[-1] == pytest.approx(3.0)  # and the run goes on to T
+    with np.load(out) as z:
+        assert set(z.files) >= {"t", "x", "u", "t_ball_off"}
+
+
+def test_ball_on_the_beam_has_nan_t_ball_off(tmp_path):
+    out = tmp_path / "r.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                "ode",
+                "--voltage",
+                "0.6877",
+                "--duration",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert np.isnan(Run.load(out).t_ball_off)
+
+
+def test_python_dash_m_and_ball_off_message(tmp_path):
+    res = run_cli("simulate", "--model", "ode", "--duration", "3", "--out", str(tmp_path / "a.npz"))
+    assert res.returncode == 0, res.stderr
+    assert "the ball left the beam at t = 2.4" in res.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--voltage", "nan"], "--voltage: must be finite"),
+        (["--voltage", "inf"], "--voltage: must be finite"),
+        (["--r0", "1.5"], "--r0 must be in [0, 1.0] m"),
+        (["--r0", "-0.1"], "--r0 must be in [0, 1.0] m"),
+        (["--duration", "-1"], "--duration: must be > 0"),
+        (["--dt", "0.003"], "--dt must divide the 0.01 s sampling period"),
+        (["--model", "foo"], "invalid choice: 'foo'"),
+        (["--params", "PARAMS_NEG"], "parameter ball_mass must be a finite number > 0, got -0.1"),
+        (["--params", "PARAMS_UNKNOWN"], "unknown parameter 'beam_colour'"),
+    ],
+)
+def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message):
+    neg = tmp_path / "neg.toml"
+    neg.write_text("ball_mass = -0.1\n")
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text('beam_colour = "red"\n')
+    args = [{"PARAMS_NEG": str(neg), "PARAMS_UNKNOWN": str(unknown)}.get(a, a) for a in args]
+    out = tmp_path / "out.npz"
+    res = run_cli("simulate", "--model", "ode", "--duration", "0.5", "--out", str(out), *args)
+    assert res.returncode == 2
+    assert message in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("target", ["missing_dir/out.npz", "a_file/out.npz", "."])
+def test_unwritable_output_is_refused_before_running(tmp_path, target):
+    (tmp_path / "a_file").write_text("not a folder")
+    res = run_cli("simulate", "--model", "ode", "--out", str(tmp_path / target))
+    assert res.returncode == 2
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]

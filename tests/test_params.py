@@ -1,0 +1,62 @@
+import math
+
+import pytest
+
+from bbmujoco.errors import UserError
+from bbmujoco.params import BallBeamParams, load_params
+
+
+def test_derived_motor_constants_match_spec(params):
+    # SPEC 2: kv ~ 0.11560 N m/V, kb ~ 0.019699 N m s/rad
+    assert params.kv == pytest.approx(0.11560, rel=1e-4)
+    assert params.kb == pytest.approx(0.019699, rel=1e-4)
+    assert params.ke == pytest.approx(53 / 2970 * 60 / (2 * math.pi), rel=1e-12)
+    assert params.motor_inertia == pytest.approx(0.4e-7 + 2.48e-7 * 53, rel=1e-12)
+
+
+def test_physical_motor_inertia_reflects_by_g_squared():
+    p = BallBeamParams(motor_inertia_model="physical")
+    assert p.motor_inertia == pytest.approx(0.4e-7 + 2.48e-7 * 53**2, rel=1e-12)
+    assert p.motor_inertia > 50 * BallBeamParams().motor_inertia
+
+
+def test_toml_overrides(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text('ball_mass = 0.2\nmotor_inertia_model = "physical"\n')
+    p = load_params(f)
+    assert p.ball_mass == 0.2 and p.motor_inertia_model == "physical"
+    g = tmp_path / "q.toml"
+    g.write_text("[params]\nbeam_length = 1.1\n")
+    assert load_params(g).beam_length == 1.1
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("ball_mass = -1\n", r"ball_mass must be a finite number > 0, got -1"),
+        ("ball_mas = 1\n", r"unknown parameter 'ball_mas'"),
+        ("gearbox_efficiency = 1.5\n", r"gearbox_efficiency must be in \(0, 1\]"),
+        ("gearbox_efficiency = 0\n", r"gearbox_efficiency must be in \(0, 1\]"),
+        ("lever_inertia = 0\n", r"lever_inertia must be a finite number > 0"),
+        ('beam_length = "long"\n', r"beam_length must be a number"),
+        ('motor_inertia_model = "g3"\n', r"motor_inertia_model must be one of seed, physical"),
+        ("gear_length = 0.15\n", r"four-bar does not close over the whole gear turn"),
+        ("ball_mass = [\n", r"cannot be read"),
+        ("beam_length = 1.5\n", r"beam_inertia must exceed beam_mass"),
+    ],
+)
+def test_bad_parameter_files_are_named(tmp_path, text, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(UserError, match=match):
+        load_params(f)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(UserError, match="does not exist"):
+        load_params(tmp_path / "nope.toml")
+
+
+def test_params_are_frozen(params):
+    with pytest.raises(AttributeError):
+        params.ball_mass = 1.0  # type: ignore[misc]
