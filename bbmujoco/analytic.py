@@ -75,3 +75,46 @@ def derivatives(
     alpha_dot = lk.dalpha * thd
     rdd = np.where(on, (M * r * alpha_dot**2 - M * p.g * np.sin(lk.alpha)) / (J / R**2 + M), 0.0)
     return np.stack([thd, thdd, rd, rdd], axis=-1)
+
+
+def jacobian(
+    p: BallBeamParams, x: ArrayLike, voltage: float, kinematics: str = "closed-form"
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Jacobians A = df/dx (4x4) and B = df/dV (4x1) of :func:`derivatives`, ball on the beam.
+
+    Derived by hand from the equations in the module docstring; a test checks them against
+    finite differences of :func:`derivatives`.
+    """
+    th, thd, r, _ = (float(v) for v in np.asarray(x, dtype=float))
+    lk = kin.linkage(p, th, kinematics)
+    dddalpha, dddbeta, ddsin = kin.third_derivatives(p, th, kinematics)
+    M, J, R, g = p.ball_mass, p.ball_inertia, p.ball_radius, p.g
+    L, d, JL = p.beam_length, p.gear_length, p.lever_inertia
+    Ib = J + p.beam_inertia + M * r**2 + p.lever_mass * L**2
+    load = M * r + p.beam_mass * L / 2.0 + p.lever_mass * L
+    j_theta = p.motor_inertia + p.gear_inertia + Ib * lk.dalpha**2 + JL * lk.dbeta**2
+    cor = -(Ib * lk.dalpha * lk.ddalpha + JL * lk.dbeta * lk.ddbeta)
+    grav = g * (load * lk.dsin_alpha + p.gear_mass * d / 2.0 * np.cos(th))
+    thdd = (cor * thd**2 - grav + p.kv * voltage - p.kb * thd) / j_theta
+
+    dcor_dth = -(
+        Ib * (lk.ddalpha**2 + lk.dalpha * dddalpha) + JL * (lk.ddbeta**2 + lk.dbeta * dddbeta)
+    )
+    dgrav_dth = g * (load * ddsin - p.gear_mass * d / 2.0 * np.sin(th))
+    dj_dth = 2.0 * (Ib * lk.dalpha * lk.ddalpha + JL * lk.dbeta * lk.ddbeta)
+    dcor_dr = -2.0 * M * r * lk.dalpha * lk.ddalpha
+    dgrav_dr = g * M * lk.dsin_alpha
+    dj_dr = 2.0 * M * r * lk.dalpha**2
+    m_eff = J / R**2 + M
+
+    A = np.zeros((4, 4))
+    A[0, 1] = A[2, 3] = 1.0
+    A[1, 0] = (dcor_dth * thd**2 - dgrav_dth - thdd * dj_dth) / j_theta
+    A[1, 1] = (2.0 * cor * thd - p.kb) / j_theta
+    A[1, 2] = (dcor_dr * thd**2 - dgrav_dr - thdd * dj_dr) / j_theta
+    A[3, 0] = (2.0 * M * r * lk.dalpha * lk.ddalpha * thd**2 - M * g * lk.dsin_alpha) / m_eff
+    A[3, 1] = 2.0 * M * r * lk.dalpha**2 * thd / m_eff
+    A[3, 2] = M * (lk.dalpha * thd) ** 2 / m_eff
+    B = np.zeros((4, 1))
+    B[1, 0] = p.kv / j_theta
+    return A, B

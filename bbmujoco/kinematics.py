@@ -136,3 +136,25 @@ def loop_gap(p: BallBeamParams, theta: ArrayLike, alpha: ArrayLike) -> NDArray[n
     L = p.beam_length
     gap = np.hypot(L * np.cos(a) - T[..., 0], L * np.sin(a) - T[..., 1]) - p.lever_length
     return np.abs(gap)
+
+
+def third_derivatives(
+    p: BallBeamParams, theta: ArrayLike, kinematics: str = "exact"
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Return (alpha''', beta''', d^2 sin(alpha)/d theta^2) at ``theta``.
+
+    Closed form: the derivatives of the seed's rates. Exact: the second derivative of
+    sin(alpha) is analytic; alpha''' and beta''' are centred differences of the analytic
+    second derivatives (step 1e-5 rad, error about 1e-10 relative).
+    """
+    th = np.asarray(theta, dtype=float)
+    if kinematics == "closed-form":
+        d, L, A = p.gear_length, p.beam_length, p.lever_length
+        return -d / L * np.cos(th), -d / A * np.sin(th), -d / L * np.sin(th)
+    lk = linkage(p, th, kinematics)
+    step = 1e-5
+    plus, minus = linkage(p, th + step, kinematics), linkage(p, th - step, kinematics)
+    dddalpha = (plus.ddalpha - minus.ddalpha) / (2 * step)
+    dddbeta = (plus.ddbeta - minus.ddbeta) / (2 * step)
+    ddsin = -np.sin(lk.alpha) * lk.dalpha**2 + np.cos(lk.alpha) * lk.ddalpha
+    return dddalpha, dddbeta, ddsin

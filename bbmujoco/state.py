@@ -122,6 +122,25 @@ class StateMap:
         r_dot = vx * ca + vz * sa + alpha_dot * h
         return np.array([d.qpos[i.gear], d.qvel[i.gear_dof], r, r_dot])
 
+    def derivative(self, d: mujoco.MjData) -> NDArray[np.float64]:
+        """Minimal state derivative ``[theta_dot, theta_dd, r_dot, r_dd]`` from qvel and qacc.
+
+        With the ball centre c, the beam's unit vectors e_t (along) and e_n (normal), and
+        h = c . e_n: r_dd = c_dd . e_t + 2 alpha_dot c_dot . e_n + alpha_dd h - alpha_dot^2 r.
+        Needs ``mj_forward`` (qacc) to have run.
+        """
+        i = self.idx
+        alpha, alpha_dot, alpha_dd = d.qpos[i.beam], d.qvel[i.beam_dof], d.qacc[i.beam_dof]
+        et = np.array([np.cos(alpha), np.sin(alpha)])
+        en = np.array([-np.sin(alpha), np.cos(alpha)])
+        c = np.array([d.qpos[i.ball_x], d.qpos[i.ball_z]])
+        c_dot = np.array([d.qvel[i.ball_x_dof], d.qvel[i.ball_z_dof]])
+        c_dd = np.array([d.qacc[i.ball_x_dof], d.qacc[i.ball_z_dof]])
+        r, h = c @ et, c @ en
+        r_dot = c_dot @ et + alpha_dot * h
+        r_dd = c_dd @ et + 2.0 * alpha_dot * (c_dot @ en) + alpha_dd * h - alpha_dot**2 * r
+        return np.array([d.qvel[i.gear_dof], d.qacc[i.gear_dof], r_dot, r_dd])
+
     def loop_gap(self, d: mujoco.MjData) -> float:
         """Distance between the lever's far end and the beam's free end, m (needs kinematics)."""
         lever, beam = self.m.body("lever").id, self.m.body("beam").id
