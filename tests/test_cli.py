@@ -108,3 +108,49 @@ def test_unwritable_output_is_refused_before_running(tmp_path, target):
     assert res.returncode == 2
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
+
+
+def test_trim_and_linearize_json(tmp_path):
+    import json
+
+    res = run_cli("trim", "--model", "mujoco", "--r", "0.5", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert set(doc) == {"model", "r", "u0", "x0"} and doc["u0"] == pytest.approx(0.68772, rel=1e-3)
+    res = run_cli("linearize", "--model", "ode", "--r", "0.5", "--json")
+    doc = json.loads(res.stdout)
+    assert set(doc) >= {"model", "r", "u0", "x0", "A", "B", "eigenvalues"}
+    assert np.array(doc["A"]).shape == (4, 4) and np.array(doc["B"]).shape == (4, 1)
+    assert max(e[0] for e in doc["eigenvalues"]) == pytest.approx(0.68, abs=0.01)
+
+
+@pytest.mark.parametrize("command", ["trim", "linearize"])
+@pytest.mark.parametrize("r", ["0", "1", "1.5", "-0.2"])
+def test_trim_outside_the_beam_exit_2(command, r):
+    res = run_cli(command, "--model", "ode", "--r", r)
+    assert res.returncode == 2 and "r must be in (0, 1.0) m" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_simulate_linear_model(tmp_path):
+    out = tmp_path / "lin.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                "linear",
+                "--r-lin",
+                "0.5",
+                "--voltage",
+                "0.6677",
+                "--duration",
+                "2",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    run = Run.load(out)
+    assert run.meta["model"] == "linear" and run.x[-1, 0] < 0

@@ -81,3 +81,24 @@ def test_exact_kinematics_ode_is_closer_to_mujoco_at_large_angles(params):
     mj = simulate(make_plant("mujoco", params), constant(0.0), [0, 0, 0.5, 0], 1.5)
     err = {k: np.abs(r.x[:, 2] - mj.x[:, 2]).max() for k, r in runs.items()}
     assert err["exact"] < err["closed-form"]
+
+
+@pytest.mark.parametrize("model", ["mujoco", "ode"])
+def test_e4_seed_offset_ball_leaves_the_free_end_near_17s(params, model):
+    out = by_id("E4").measure(params, model, False)
+    assert 15.0 < out.values["t_ball_off_seed_offset"] < 19.0
+    run = out.runs["seed_offset"]
+    assert run.x[np.searchsorted(run.t, run.t_ball_off), 2] > params.beam_length
+    assert out.values["r_linear_max"] < 1e-12  # the linear model stays at the trim
+
+
+@pytest.mark.parametrize("model", ["mujoco", "ode"])
+def test_e5_linear_and_nonlinear_agree_for_the_first_second(params, model):
+    out = by_id("E5").measure(params, model, True)
+    lin, nl = out.runs["trim_step_linear"], out.runs["trim_step"]
+    first = lin.t <= 1.0
+    assert np.abs(lin.x[first, 2] - nl.x[first, 2]).max() < 1e-3  # r within 1 mm up to 1 s
+    assert out.values["theta_error_at_1s"] < 0.01
+    assert out.values["t_linear_departs"] > 1.0
+    # and then they part: by the end of the quick run the ball positions differ by > 1 mm
+    assert abs(nl.x[-1, 2] - lin.x[-1, 2]) > 1e-3

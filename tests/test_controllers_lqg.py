@@ -1,0 +1,120 @@
+"""State feedback and LQG output feedback in a closed loop on the exact sampled linear plant."""
+
+import numpy as np
+import pytest
+
+from controllers import (
+    ENCODER_QUANTUM,
+    Controller,
+    DesignError,
+    LqgController,
+    MultiRateKalman,
+    Observation,
+    StateFeedback,
+    design_lqr,
+    multirate_model,
+    quantization_variance,
+)
+
+SEED_A = np.array(
+    [[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]], dtype=float
+)
+SEED_B = np.array([0, 52.913, 0, 0], dtype=float)
+U0 = 0.68772  # the seed's trim voltage at r = 0.5 m, V
+X_LIN = np.array([0.0, 0.0, 0.5, 0.0])
+SW, DT = 1.6e-3, 0.01
+VAR_THETA, VAR_R = quantization_variance(ENCODER_QUANTUM), quantization_variance(0.01)
+DELAY, PERIOD = 11, 10
+K = design_lqr(SEED_A, SEED_B, (1, 0, 4, 0), 0.1).K
+
+
+def _lqg():
+    estimator = MultiRateKalman(
+        SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY, x_lin=X_LIN, u_lin=U0
+    )
+    return LqgController(StateFeedback(K, U0), estimator)
+
+
+def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
+    """Drive the exact sampled plant about (X_LIN, U0) through the Controller protocol.
+
+    Noise (motor, encoder, ultrasonic) only if an rng is given; the voltage is clipped to
+    +-limit before it is applied, and the controller is told the "applied" voltage (or,
+    wrongly, the "commanded" one). Returns the absolute states, the applied voltages and the
+    controller's estimates (NaN for a controller without one).
+    """
+    model = multirate_model(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, 0)
+    eigval, eigvec = np.linalg.eigh(model.Qd)
+    noise_root = eigvec * np.sqrt(np.clip(eigval, 0, None))
+    noise = (lambda size: rng.normal(size=size)) if rng is not None else np.zeros
+    x = X_LIN.copy()
+    controller.reset(x)
+    states, applied, estimates = np.zeros((steps, 4)), np.zeros(steps), np.full((steps, 4), np.nan)
+    told = U0
+    for k in range(steps):
+        states[k] = x
+        y_r = None
+        if k % PERIOD == 0:
+            y_r = states[max(k - DELAY, 0), 2] + np.sqrt(VAR_R) * noise(1)[0]
+        observation = Observation(x.copy(), x[0] + np.sqrt(VAR_THETA) * noise(1)[0], y_r)
+        commanded = controller.command(observation, r_ref, told)
+        estimates[k] = getattr(controller, "x_hat", np.nan)
+        applied[k] = np.clip(commanded, -limit, limit)
+        told = applied[k] if report == "applied" else commanded
+        x = (
+            X_LIN
+            + model.Phi @ (x - X_LIN)
+            + model.Gamma * (applied[k] - U0)
+            + noise_root @ noise(4)
+        )
+    return states, applied, estimates
+
+
+def test_state_feedback_law():
+    law = StateFeedback(K, U0)
+    x = np.array([0.01, -0.1, 0.55, 0.02])
+    assert law.voltage(x, 0.6) == pytest.approx(U0 - K @ (x - [0, 0, 0.6, 0]), rel=1e-14)
+    assert law.voltage([0, 0, 0.6, 0], 0.6) == U0
+    assert law.command(Observation(state=x), 0.6, 0.0) == law.voltage(x, 0.6)
+    with pytest.raises(DesignError, match=r"StateFeedback needs observation.state, got None"):
+        law.command(Observation(theta=0.0), 0.6, 0.0)
+    with pytest.raises(DesignError, match=r"x must have shape \(4,\), got \(2,\)"):
+        law.voltage([0.0, 0.0], 0.6)
+    with pytest.raises(TypeError):
+        Controller()
+
+
+def test_noiseless_lqg_reproduces_state_feedback_exactly():
+    lqg_states, lqg_volts, estimates = _run(_lqg(), 500, 0.8)
+    sf_states, sf_volts, _ = _run(StateFeedback(K, U0), 500, 0.8)
+    np.testing.assert_allclose(estimates, lqg_states, atol=1e-9)
+    np.testing.assert_allclose(lqg_volts, sf_volts, atol=1e-8)
+    np.testing.assert_allclose(lqg_states, sf_states, atol=1e-9)
+    assert abs(lqg_states[-1, 2] - 0.8) < 0.05
+
+
+def test_noisy_lqg_tracks_to_the_linear_steady_state():
+    r_ref = 0.8
+    Acl = SEED_A - np.outer(SEED_B, K)
+    offset = np.linalg.solve(Acl, -np.outer(SEED_B, K) @ ([0, 0, r_ref, 0] - X_LIN))
+    # The trim rises with r, so u0 - K (x - x_ref) settles slightly past the reference.
+    assert offset[2] + X_LIN[2] > r_ref
+    lqg_states, lqg_volts, estimates = _run(_lqg(), 8000, r_ref, np.random.default_rng(5))
+    sf_states, _, _ = _run(StateFeedback(K, U0), 8000, r_ref, np.random.default_rng(5))
+    settled = slice(1500, None)
+    assert np.mean(lqg_states[settled, 2]) == pytest.approx(X_LIN[2] + offset[2], abs=2e-3)
+    assert np.std(lqg_states[settled, 2]) < 1.5 * np.std(sf_states[settled, 2])
+    assert np.max(np.abs(lqg_volts[settled] - U0)) < 4.0
+    assert np.sqrt(np.mean((estimates - lqg_states)[settled, 2] ** 2)) < 1e-3
+
+
+def test_estimator_needs_the_voltage_actually_applied():
+    """A step that saturates at 1.5 V: predicting with the commanded voltage spoils x_hat."""
+    rms = {}
+    for report in ("applied", "commanded"):
+        rng = np.random.default_rng(6)
+        states, applied, estimates = _run(_lqg(), 300, 0.1, rng, limit=1.5, report=report)
+        saturated = np.abs(applied) == 1.5
+        assert np.sum(saturated) >= 10
+        rms[report] = np.sqrt(np.mean((estimates - states)[saturated, 1] ** 2))
+    assert rms["applied"] < 0.5 * rms["commanded"]

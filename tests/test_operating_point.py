@@ -1,0 +1,117 @@
+"""Trim and linearization on both models against the seed's table (SPEC 5)."""
+
+import numpy as np
+import pytest
+
+from bbmujoco.analytic import jacobian
+from bbmujoco.errors import UserError
+from bbmujoco.operating_point import (
+    finite_difference_jacobian,
+    linearize,
+    output_matrix,
+    transition_fd_minimal,
+    trim,
+)
+from bbmujoco.plants import make_plant
+from controllers.discretize import zoh
+
+SEED_U0 = 0.68772
+SEED_A = np.array(
+    [[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]], dtype=float
+)
+SEED_B = np.array([[0], [52.913], [0], [0]], dtype=float)
+
+
+@pytest.fixture(scope="module")
+def plants(params):
+    return {m: make_plant(m, params) for m in ("mujoco", "ode")}
+
+
+@pytest.fixture(scope="module")
+def lins(plants):
+    return {m: linearize(p, 0.5) for m, p in plants.items()}
+
+
+@pytest.mark.parametrize("model", ["mujoco", "ode"])
+def test_seed_table_at_mid_beam(lins, model):
+    lin = lins[model]
+    assert lin.u0 == pytest.approx(SEED_U0, rel=1e-3)
+    np.testing.assert_allclose(lin.A, SEED_A, rtol=0.01, atol=0.01)
+    np.testing.assert_allclose(lin.B, SEED_B, rtol=0.01, atol=0.01)
+    unstable = lin.eigenvalues[0]
+    assert unstable.real == pytest.approx(0.68, abs=0.01) and unstable.imag == 0
+    np.testing.assert_allclose(
+        np.sort_complex(lin.eigenvalues),
+        np.sort_complex(np.array([-9.0, -0.34 - 0.63j, -0.34 + 0.63j, 0.68])),
+        atol=0.03,
+    )
+
+
+def test_rolling_ball_has_no_r_dot_damping(lins):
+    """A ball that rolls without slipping adds no d(r_dd)/d(r_dot) (SPEC 5, MUJOCO-NOTES)."""
+    assert abs(lins["mujoco"].A[3, 3]) < 1e-4
+    assert abs(lins["mujoco"].A[1, 3]) < 1e-4
+
+
+@pytest.mark.parametrize("kinematics", ["closed-form", "exact"])
+def test_analytic_jacobian_against_finite_differences(params, kinematics):
+    ode = make_plant("ode", params, kinematics=kinematics)
+    for x, u in [([0, 0, 0.5, 0], 0.69), ([0.6, 2.0, 0.3, -0.4], 1.2), ([-2.2, -6, 0.9, 0.7], -2)]:
+        A_fd, B_fd = finite_difference_jacobian(ode, x, u, 1e-6)
+        A, B = jacobian(params, x, u, kinematics)
+        np.testing.assert_allclose(A, A_fd, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(B, B_fd, rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("r", [0.2, 0.35, 0.8])
+def test_models_agree_away_from_mid_beam(plants, r):
+    mj, ode = (linearize(plants[m], r) for m in ("mujoco", "ode"))
+    assert mj.u0 == pytest.approx(ode.u0, rel=1e-3)
+    np.testing.assert_allclose(mj.A, ode.A, rtol=0.01, atol=0.01)
+    np.testing.assert_allclose(mj.B, ode.B, rtol=0.01, atol=0.01)
+
+
+def test_trim_rises_with_r(plants):
+    for plant in plants.values():
+        u = [trim(plant, r).u0 for r in np.linspace(0.05, 0.95, 7)]
+        assert np.all(np.diff(u) > 0)
+
+
+def test_finite_differences_stable_over_two_decades(plants, lins):
+    mj = plants["mujoco"]
+    lin = lins["mujoco"]
+    for eps in (1e-5, 1e-7):
+        A, B = finite_difference_jacobian(mj, lin.x0, lin.u0, eps)
+        np.testing.assert_allclose(A, lin.A, rtol=1e-4, atol=5e-4)
+        np.testing.assert_allclose(B, lin.B, rtol=1e-5, atol=1e-5)
+
+
+def test_output_matrix_from_sensordata(plants, lins):
+    lin = lins["mujoco"]
+    C = output_matrix(plants["mujoco"], lin.x0, lin.u0)
+    np.testing.assert_allclose(C, [[1, 0, 0, 0], [0, 0, 1, 0]], atol=1e-6)
+
+
+def test_discrete_form_against_mjd_transition_fd(plants, lins):
+    """One 1 ms physics step, reduced to [theta, theta_dot, r, r_dot], against exp(A dt)."""
+    lin = lins["mujoco"]
+    dt = plants["mujoco"].timestep
+    Ad_mj, Bd_mj = transition_fd_minimal(plants["mujoco"], lin.x0, lin.u0)
+    Ad, Bd = zoh(lin.A, lin.B, dt)
+    # as continuous-time rates: (Ad - I)/dt ~ A + O(dt A^2)
+    rate_mj, rate = (Ad_mj - np.eye(4)) / dt, (Ad - np.eye(4)) / dt
+    np.testing.assert_allclose(rate_mj[:, 1:], rate[:, 1:], rtol=0.01, atol=0.02)
+    np.testing.assert_allclose(rate_mj[:, 0], rate[:, 0], atol=0.5)  # d/dtheta: FD noise at 1e-9
+    # rows 1-3; row 0 is dt^2 B for MuJoCo's semi-implicit Euler against dt^2 B / 2 for the ZOH
+    np.testing.assert_allclose(Bd_mj[1:] / dt, Bd[1:] / dt, rtol=0.01, atol=0.01)
+
+
+@pytest.mark.parametrize("r", [0.0, 1.0, -0.3, 1.7, float("nan")])
+def test_trim_outside_the_beam_is_refused(plants, r):
+    with pytest.raises(UserError, match=r"r must be in \(0, 1.0\) m"):
+        trim(plants["ode"], r)
+
+
+def test_trim_that_cannot_converge(plants):
+    with pytest.raises(UserError, match="did not converge"):
+        trim(plants["ode"], 0.5, tol=0.0, max_iter=2)
