@@ -50,7 +50,11 @@ def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, di
     so an interrupted or failed study leaves no half-written report.
     """
     parent = out.resolve().parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"output folder {str(out)!r} cannot be created: {exc.strerror}") from None
+    if not os.access(parent, os.W_OK):
         raise UserError(f"output folder {str(out)!r} cannot be created in {str(parent)!r}")
     if out.exists() and not out.is_dir():
         raise UserError(f"output path {str(out)!r} exists and is not a folder")

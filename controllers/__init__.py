@@ -7,6 +7,7 @@ measured outputs ``y = [theta, r]``. Bad design input raises :class:`DesignError
 
 from controllers.base import Controller, Observation
 from controllers.covariance import SampledCovariance, lyapunov_covariance, sampled_covariance
+from controllers.discretize import gramian_integral, sampled_cost, zoh
 from controllers.errors import DesignError
 from controllers.kalman import (
     C_MEASURED,
@@ -41,11 +42,14 @@ __all__ = [
     "design_dlqr",
     "design_lqe",
     "design_lqr",
+    "gramian_integral",
     "lqr_weights",
     "lyapunov_covariance",
     "multirate_model",
     "periodic_kalman_gains",
     "quantization_variance",
     "reference_state",
+    "sampled_cost",
     "sampled_covariance",
+    "zoh",
 ]

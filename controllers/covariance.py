@@ -11,7 +11,7 @@
 
 from dataclasses import dataclass
 from fractions import Fraction
-from math import lcm
+from math import gcd, lcm
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -113,7 +113,7 @@ def _common_grid(dt: float, hold: float) -> tuple[float, int, int]:
         fractions.append(frac)
     denominator = lcm(*(f.denominator for f in fractions))
     steps = [int(f * denominator) for f in fractions]
-    common = np.gcd(*steps)
+    common = gcd(*steps)
     n_dt, n_hold = steps[0] // common, steps[1] // common
     if lcm(n_dt, n_hold) > MAX_GRID_STEPS:
         raise DesignError(

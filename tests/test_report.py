@@ -1,0 +1,34 @@
+"""``reproduce``: the study end to end (quick), and its refusals."""
+
+import pytest
+
+from bbmujoco.cli import main
+from bbmujoco.experiments import EXPERIMENTS
+
+
+def test_reproduce_quick_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "runs" / "study"  # the parent is created as needed
+    assert main(["reproduce", "--out", str(out), "--quick"]) == 0
+    report = (out / "report.md").read_text()
+    for exp in EXPERIMENTS:
+        assert f"## {exp.id}:" in report
+    assert "0.68772" in report and len(list((out / "data").glob("*.npz"))) >= 6
+    table = capsys.readouterr().out
+    assert "E6" in table and "MuJoCo" in table
+    assert [p.name for p in (tmp_path / "runs").iterdir()] == ["study"]  # no temp folder left
+
+
+def test_reproduce_refuses_a_file_as_folder(tmp_path, capsys):
+    target = tmp_path / "taken"
+    target.write_text("x")
+    assert main(["reproduce", "--out", str(target), "--quick"]) == 2
+    assert "is not a folder" in capsys.readouterr().err
+    assert target.read_text() == "x"
+
+
+def test_reproduce_refuses_an_uncreatable_folder(tmp_path, capsys):
+    (tmp_path / "f").write_text("x")
+    assert main(["reproduce", "--out", str(tmp_path / "f" / "sub" / "study")]) == 2
+    assert "cannot be created" in capsys.readouterr().err
+    with pytest.raises(NotADirectoryError):
+        list((tmp_path / "f").iterdir())
