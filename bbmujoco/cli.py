@@ -17,13 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from bbmujoco.design import FINAL_Q, FINAL_RHO, GAINS, Design, design, eigen_pairs
 from bbmujoco.errors import UserError
 from bbmujoco.kinematics import KINEMATICS
 from bbmujoco.motor import MOTORS
 from bbmujoco.operating_point import linearize, trim
 from bbmujoco.params import BallBeamParams, load_params
 from bbmujoco.plants import MODELS, LinearPlant, Plant, SimulationDiverged, make_plant
-from bbmujoco.sim import SAMPLE_PERIOD, constant, simulate
+from bbmujoco.sim import SAMPLE_PERIOD, Reference, constant, simulate
+from controllers import Controller, DesignError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -113,27 +115,79 @@ def _plant(args: argparse.Namespace, p: BallBeamParams) -> Plant:
     return LinearPlant(p, lin.A, lin.B, lin.x0, lin.u0, timestep=args.dt)
 
 
+def weights(text: str) -> tuple[float, ...]:
+    """Parse ``--q a,b,c,d`` (argparse type); the design checks the values."""
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a comma-separated list of numbers: {text!r}"
+        ) from None
+
+
+def _design(args: argparse.Namespace, p: BallBeamParams) -> Design:
+    model = args.lin_from if args.model == "linear" else args.model
+    try:
+        return design(
+            _nonlinear_plant(args, p, model), args.r_lin, args.q, args.rho, gain=args.gain
+        )
+    except DesignError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _controller(args: argparse.Namespace, p: BallBeamParams) -> Controller:
+    if args.controller == "open":
+        return constant(args.voltage)
+    d = _design(args, p)
+    return d.state_feedback() if args.controller == "lqr" else d.lqg(p)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """Open-loop run at constant voltage from a level beam at rest."""
+    """Run a plant open loop (constant voltage) or under LQR / LQG, and save the run."""
     p = load_params(args.params)
     _check_r(p, args.r0, "--r0")
     _check_dt(args.dt)
+    if not 0 <= args.noise:
+        raise UserError(f"--noise must be >= 0 (0.01 is the seed's 1 %), got {args.noise}")
+    if args.saturation is not None and args.saturation < 0:
+        raise UserError(f"--saturation must be >= 0 V (0: none), got {args.saturation}")
+    reference = Reference.parse(args.ref) if args.ref else Reference.constant(args.r0)
+    if args.controller != "open":
+        reference.check(p.beam_length)
+        if not 0 < args.r_lin < p.beam_length:
+            raise UserError(f"--r-lin must be in (0, {p.beam_length}) m, got {args.r_lin}")
+    saturation = args.saturation
+    if saturation is None:
+        saturation = 0.0 if args.controller == "open" else p.rated_voltage
     out = writable_file(args.out)
     plant = _plant(args, p)
+    controller = _controller(args, p)
 
     def ball_off(t: float) -> None:
         print(f"the ball left the beam at t = {t:.2f} s; the run goes on to {args.duration} s")
 
     run = simulate(
-        plant, constant(args.voltage), [0.0, 0.0, args.r0, 0.0], args.duration, on_ball_off=ball_off
+        plant,
+        controller,
+        [0.0, 0.0, args.r0, 0.0],
+        args.duration,
+        reference=reference,
+        noise=args.noise,
+        saturation=saturation,
+        seed=args.seed,
+        on_ball_off=ball_off,
     )
     run.meta.update(
         model=args.model,
+        controller=args.controller,
         motor=args.motor if args.model == "mujoco" else None,
         kinematics=args.kinematics if args.model == "ode" else "exact",
-        r_lin=args.r_lin if args.model == "linear" else None,
+        r_lin=args.r_lin,
         lin_from=args.lin_from if args.model == "linear" else None,
-        voltage=args.voltage,
+        voltage=args.voltage if args.controller == "open" else None,
+        q=list(args.q),
+        rho=args.rho,
+        reference={"times": list(reference.times), "values": list(reference.values)},
         r0=args.r0,
         duration=args.duration,
         params=vars(p),
@@ -141,10 +195,53 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     run.save(out)
     th, r = run.x[-1, 0], run.x[-1, 2]
     print(
-        f"{args.model}: {run.t.size} samples to {out}; "
-        f"at t = {run.t[-1]:.2f} s theta = {th:.4f} rad, r = {r:.4f} m"
+        f"{args.model}/{args.controller}: {run.t.size} samples to {out}; "
+        f"at t = {run.t[-1]:.2f} s theta = {th:.4f} rad, r = {r:.4f} m, "
+        f"max |V| = {np.abs(run.u).max():.3f} V"
     )
     return 0
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    """LQR gain and Kalman observer gain on a model's linearization."""
+    p = load_params(args.params)
+    args.r_lin = args.r
+    d = _design(args, p)
+    doc = {
+        "model": args.model,
+        "r": args.r,
+        "K": d.lqr.K.tolist(),
+        "L": d.observer.L.tolist(),
+        "closed_loop_eigenvalues": eigen_pairs(d.lqr.closed_loop_eigenvalues),
+        "observer_eigenvalues": eigen_pairs(d.observer.closed_loop_eigenvalues),
+        "gain": args.gain,
+    }
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    with np.printoptions(precision=5, suppress=True, linewidth=100):
+        print(f"{args.model}: design at r = {args.r} m, q = {args.q}, rho = {args.rho}")
+        print(f"K = {d.lqr.K}\nL =\n{d.observer.L}")
+        print(f"closed-loop eigenvalues = {d.lqr.closed_loop_eigenvalues}")
+        print(f"observer eigenvalues = {d.observer.closed_loop_eigenvalues}")
+    return 0
+
+
+def _add_design(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--q",
+        type=weights,
+        default=FINAL_Q,
+        metavar="A,B,C,D",
+        help="LQR state weights (q_theta, q_theta_dot, q_r, q_r_dot); default 1,0,4,0",
+    )
+    parser.add_argument("--rho", type=finite, default=FINAL_RHO, help="LQR input weight")
+    parser.add_argument(
+        "--gain",
+        choices=GAINS,
+        default="continuous",
+        help="continuous LQR (the seed's) or discrete at the 10 ms control period",
+    )
 
 
 def _trim_json(model: str, r: float, u0: float, x0: np.ndarray) -> dict:
@@ -192,11 +289,25 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="bbmujoco", description="The ball-and-beam study on MuJoCo physics.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    sim_p = sub.add_parser("simulate", help="open-loop run at a constant voltage")
+    sim_p = sub.add_parser("simulate", help="run open loop, under LQR or under LQG")
     _add_common(sim_p)
     _add_model(sim_p, linear=True)
+    _add_design(sim_p)
+    sim_p.add_argument("--controller", choices=("open", "lqr", "lqg"), default="open")
+    sim_p.add_argument("--ref", help="reference R, or a schedule R0,R1@T1,... (m, s)")
+    sim_p.add_argument("--noise", type=finite, default=0.0, help="motor noise, fraction of 4 V")
+    sim_p.add_argument("--seed", type=int, default=0, help="seed of noise and sensor errors")
     sim_p.add_argument(
-        "--r-lin", type=finite, default=0.5, help="linearization point of --model linear, m"
+        "--saturation",
+        type=finite,
+        default=None,
+        help="voltage limit, V (0: none; default 4 V in closed loop, none open loop)",
+    )
+    sim_p.add_argument(
+        "--r-lin",
+        type=finite,
+        default=0.5,
+        help="linearization point of the controller and of --model linear, m",
     )
     sim_p.add_argument(
         "--lin-from", choices=MODELS, default="ode", help="model --model linear is taken from"
@@ -211,10 +322,13 @@ def build_parser() -> argparse.ArgumentParser:
     for name, func, text in (
         ("trim", cmd_trim, "trim voltage at a ball position"),
         ("linearize", cmd_linearize, "A, B, C and eigenvalues about the trimmed point"),
+        ("design", cmd_design, "LQR and Kalman observer gains"),
     ):
         op_p = sub.add_parser(name, help=text)
         _add_common(op_p)
         _add_model(op_p)
+        if name == "design":
+            _add_design(op_p)
         op_p.add_argument("--r", type=finite, default=0.5, help="ball position, m")
         op_p.add_argument("--json", action="store_true", help="print JSON")
         op_p.set_defaults(func=func)
@@ -233,6 +347,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         return args.func(args)
     except UserError as exc:
+        print(f"bbmujoco: error: {exc}", file=sys.stderr)
+        return 2
+    except DesignError as exc:
         print(f"bbmujoco: error: {exc}", file=sys.stderr)
         return 2
     except SimulationDiverged as exc:

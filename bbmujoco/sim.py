@@ -1,64 +1,205 @@
-"""The simulation loop: drive a plant with a voltage law and record a :class:`Run`."""
+"""The simulation loop: a plant, a controller, sensors, noise, saturation, a reference.
+
+Once per control period the loop reads the plant, produces the sensor readings, asks the
+controller for a voltage, saturates it and holds it; the motor noise (a new sample every
+:data:`~bbmujoco.sensors.NOISE_HOLD` s) is added on top, so the plant is advanced in chunks
+split at the noise boundaries. Sampling, hold, saturation, noise and sensors live here, not
+in the plant or the controller.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from bbmujoco.analytic import on_beam
+from bbmujoco.errors import UserError
 from bbmujoco.plants import MujocoPlant, Plant, steps_per
 from bbmujoco.run import Run
-
-#: A voltage law: (time s, true state) -> voltage V, evaluated once per control period.
-VoltageLaw = Callable[[float, np.ndarray], float]
+from bbmujoco.sensors import NOISE_HOLD, SensorConfig, SensorModel, motor_noise_intensity
+from controllers import Controller, Observation
 
 SAMPLE_PERIOD = 0.01  # s: the control period and the 100 Hz sampling of runs
 
 
-def constant(voltage: float) -> VoltageLaw:
-    """A law that holds ``voltage`` (V)."""
-    return lambda t, x: voltage
+class ConstantVoltage(Controller):
+    """Open loop: hold ``voltage`` (V) whatever is measured."""
+
+    def __init__(self, voltage: float) -> None:
+        self.value = float(voltage)
+
+    def reset(self, x0: ArrayLike) -> None:
+        """Nothing to reset."""
+
+    def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
+        """Return the constant voltage."""
+        return self.value
+
+
+def constant(voltage: float) -> ConstantVoltage:
+    """Open-loop controller holding ``voltage`` (V)."""
+    return ConstantVoltage(voltage)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A piecewise-constant ball reference: ``values[i]`` from ``times[i]`` on (s, m)."""
+
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+
+    @classmethod
+    def constant(cls, r: float) -> Reference:
+        """The reference ``r`` from t = 0."""
+        return cls((0.0,), (float(r),))
+
+    @classmethod
+    def parse(cls, text: str) -> Reference:
+        """Parse ``"0.8"`` or a schedule ``"0.5,0.8@2,0.3@6"`` (value@time, the first at 0)."""
+        times, values = [], []
+        for i, item in enumerate(text.split(",")):
+            value, _, at = item.strip().partition("@")
+            try:
+                r = float(value)
+                t = float(at) if at else 0.0
+            except ValueError:
+                raise UserError(f"--ref item {item!r} is not R or R@T (metres, seconds)") from None
+            if i == 0 and t != 0.0:
+                times.append(0.0)
+                values.append(r)
+            if times and t <= times[-1] and i > 0:
+                raise UserError(f"--ref times must increase, got {t} after {times[-1]}")
+            if not (math.isfinite(r) and math.isfinite(t)):
+                raise UserError(f"--ref item {item!r} must be finite")
+            times.append(t)
+            values.append(r)
+        return cls(tuple(times), tuple(values))
+
+    def check(self, beam_length: float) -> None:
+        """Every reference must lie on the beam, 0 < r < L."""
+        for r in self.values:
+            if not 0.0 < r < beam_length:
+                raise UserError(f"reference {r} m must be in (0, {beam_length}) m (on the beam)")
+
+    def at(self, t: float) -> float:
+        """The reference at time ``t``, m."""
+        i = int(np.searchsorted(self.times, t + 1e-12, side="right")) - 1
+        return self.values[max(i, 0)]
 
 
 def simulate(
     plant: Plant,
-    law: VoltageLaw,
+    controller: Controller,
     x0: ArrayLike,
     duration: float,
     *,
-    period: float = SAMPLE_PERIOD,
+    reference: Reference | None = None,
+    noise: float = 0.0,
+    saturation: float | None = None,
+    seed: int = 0,
+    sensors: SensorConfig | None = None,
     on_ball_off: Callable[[float], None] | None = None,
 ) -> Run:
-    """Run ``plant`` from ``x0`` for ``duration`` s, the voltage updated every ``period`` s.
+    """Run ``plant`` under ``controller`` from ``x0`` for ``duration`` s.
 
-    The run is sampled at every control period. When the ball leaves the beam the run records
-    ``t_ball_off``, calls ``on_ball_off(t)`` once and goes on to the end (on MuJoCo the ball
-    falls). MuJoCo runs record the largest loop-closure error in ``meta["max_loop_gap"]``.
+    Parameters
+    ----------
+    plant : Plant
+        The plant (MuJoCo, analytic or linear).
+    controller : controllers.Controller
+        Called once per control period with the true state and the sensor readings.
+    x0 : array_like, shape (4,)
+        Initial state.
+    duration : float
+        Length of the run, s.
+    reference : Reference, optional
+        Ball reference (default: the initial ball position).
+    noise : float
+        Motor noise as a fraction of the rated voltage (0.01 is the seed's 1 %).
+    saturation : float or None
+        Voltage limit, V (None or 0: none).
+    seed : int
+        Seed of the motor noise and the sensor errors.
+    sensors : SensorConfig, optional
+        Sensor timing and resolution (default: the seed's).
+    on_ball_off : callable, optional
+        Called once with the time the ball leaves the beam; the run goes on to the end.
+
+    Returns
+    -------
+    Run
+        Sampled every control period: ``t``, ``x``, ``u`` (the saturated command, noise
+        excluded), ``t_ball_off``; ``extra`` holds ``r_ref``, ``y`` (encoder and ultrasonic
+        readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for an
+        observer, ``x_hat``. MuJoCo runs record ``meta["max_loop_gap"]``.
     """
+    sensors = sensors or SensorConfig()
+    x0 = np.asarray(x0, dtype=float)
+    reference = reference or Reference.constant(float(x0[2]))
+    period = sensors.control_period
     n_sub = steps_per(period, plant.timestep)
+    n_hold = steps_per(NOISE_HOLD, plant.timestep)
     n = int(math.floor(duration / period + 1e-9)) + 1
+    noise_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
+    sigma = math.sqrt(motor_noise_intensity(plant.params, noise) / NOISE_HOLD)
+    w = sigma * noise_rng.standard_normal(n * n_sub // n_hold + 2) if noise > 0 else None
+    sensor = SensorModel(plant.params, sensors, sensor_rng)
+    limit = saturation if saturation else math.inf
+
     t = np.arange(n) * period
     x = np.empty((n, 4))
     u = np.empty(n)
-    t_off = float("nan")
-    plant.reset(x0, law(0.0, np.asarray(x0, dtype=float)))
-    gap = 0.0
+    r_ref = np.empty(n)
+    y = np.full((n, 2), np.nan)
+    w_log = np.zeros(n)
+    has_estimate = hasattr(controller, "x_hat")
+    x_hat = np.empty((n, 4)) if has_estimate else None
+    t_off, gap = math.nan, 0.0
     measure_gap = isinstance(plant, MujocoPlant)
+
+    plant.reset(x0)
+    controller.reset(x0)
+    u_prev = 0.0
     for k in range(n):
         x[k] = plant.state()
-        u[k] = law(t[k], x[k])
+        y[k, 0] = sensor.encoder(x[k, 0])
+        r_reading = sensor.ultrasonic(k, x[:, 2])
+        if r_reading is not None:
+            y[k, 1] = r_reading
+        r_ref[k] = reference.at(t[k])
+        obs = Observation(state=x[k], theta=float(y[k, 0]), r=r_reading)
+        u[k] = min(max(controller.command(obs, r_ref[k], u_prev), -limit), limit)
+        u_prev = u[k]
+        if k == 0:  # start in the contact equilibrium under the first voltage (MuJoCo)
+            plant.reset(x0, u[0])
+        if has_estimate:
+            x_hat[k] = controller.x_hat
         if measure_gap:
             gap = max(gap, plant.loop_gap())
         if math.isnan(t_off) and not on_beam(plant.params, x[k, 2]):
             t_off = float(t[k])
             if on_ball_off is not None:
                 on_ball_off(t_off)
-        if k < n - 1:
+        if k == n - 1:
+            break
+        if w is None:
             plant.advance(u[k], n_sub)
-    meta = {"period": period, "timestep": plant.timestep}
+            continue
+        j, end = k * n_sub, (k + 1) * n_sub
+        w_log[k] = w[j // n_hold]
+        while j < end:
+            nxt = min(end, (j // n_hold + 1) * n_hold)
+            plant.advance(u[k] + w[j // n_hold], nxt - j)
+            j = nxt
+    extra = {"r_ref": r_ref, "y": y, "w": w_log}
+    if x_hat is not None:
+        extra["x_hat"] = x_hat
+    meta = {"period": period, "timestep": plant.timestep, "noise": noise, "seed": seed}
+    meta["saturation"] = saturation if saturation else None
     if measure_gap:
         meta["max_loop_gap"] = gap
-    return Run(t=t, x=x, u=u, t_ball_off=t_off, meta=meta)
+    return Run(t=t, x=x, u=u, t_ball_off=t_off, extra=extra, meta=meta)
