@@ -14,11 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bbmujoco import motor_test_rig
+from bbmujoco.design import FINAL_Q, design
 from bbmujoco.operating_point import Linearization, linearize, trim
 from bbmujoco.params import BallBeamParams
-from bbmujoco.plants import LinearPlant, make_plant
+from bbmujoco.plants import LinearPlant, Plant, make_plant
 from bbmujoco.run import Run
-from bbmujoco.sim import constant, simulate
+from bbmujoco.sim import Reference, constant, simulate
+from controllers import Controller
 
 
 @dataclass
@@ -156,6 +158,134 @@ def _e6(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     return Outcome(values)
 
 
+def _closed_loop_run(
+    plant: Plant,
+    controller: Controller,
+    r0: float,
+    r_ref: float,
+    duration: float,
+    *,
+    saturation: float | None = None,
+    noise: float = 0.0,
+    seed: int = 0,
+) -> Run:
+    return simulate(
+        plant,
+        controller,
+        [0.0, 0.0, r0, 0.0],
+        duration,
+        reference=Reference.constant(r_ref),
+        saturation=saturation,
+        noise=noise,
+        seed=seed,
+    )
+
+
+def _rho_key(rho: float) -> str:
+    return f"{rho:g}"
+
+
+def _lqr_sweep(
+    q: tuple[float, ...], rhos: tuple[float, ...], r0: float, r_ref: float, duration: float
+) -> Callable[[BallBeamParams, str, bool], Outcome]:
+    """An LQR step-response sweep over rho on the nonlinear model, unsaturated as the seed."""
+
+    def measure(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+        plant = make_plant(model, p)
+        values: dict[str, float] = {}
+        runs: dict[str, Run] = {}
+        for rho in rhos:
+            d = design(plant, 0.5, q, rho)
+            run = _closed_loop_run(
+                plant, d.state_feedback(), r0, r_ref, duration / (3 if quick else 1)
+            )
+            key = _rho_key(rho)
+            runs[f"rho{key}"] = run
+            values[f"max_V_rho{key}"] = float(np.abs(run.u).max())
+            values[f"max_theta_rho{key}"] = float(np.abs(run.x[:, 0]).max())
+            values[f"r_final_rho{key}"] = float(run.x[-1, 2])
+        return Outcome(values, runs)
+
+    return measure
+
+
+def _sweep_quantities(rhos: tuple[float, ...], seed: dict[str, str]) -> tuple[Quantity, ...]:
+    out = []
+    for rho in rhos:
+        key = _rho_key(rho)
+        out += [
+            Quantity(f"max_V_rho{key}", f"ρ = {key}: largest |V|, V", seed.get(f"V{key}", "—")),
+            Quantity(
+                f"max_theta_rho{key}",
+                f"ρ = {key}: largest |θ|, rad (π/2: top dead centre)",
+                seed.get(f"theta{key}", "—"),
+            ),
+            Quantity(f"r_final_rho{key}", f"ρ = {key}: final r, m", seed.get(f"r{key}", "—")),
+        ]
+    return tuple(out)
+
+
+def _e10(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    plant = make_plant(model, p)
+    d = design(plant, 0.5)
+    linear = LinearPlant(p, d.lin.A, d.lin.B, d.lin.x0, d.lin.u0)
+    duration = 5.0 if quick else 10.0
+    values: dict[str, float] = {}
+    runs: dict[str, Run] = {}
+    for r0, r_ref in ((0.5, 0.6), (0.2, 0.8)):
+        tag = f"{r0:g}_{r_ref:g}"
+        kw = {"saturation": p.rated_voltage}
+        nl = _closed_loop_run(plant, d.state_feedback(), r0, r_ref, duration, **kw)
+        lin = _closed_loop_run(linear, d.state_feedback(), r0, r_ref, duration, **kw)
+        err = np.abs(nl.x[:, 2] - lin.x[:, 2])
+        values[f"max_r_error_{tag}"] = float(err.max())
+        values[f"t_max_r_error_{tag}"] = float(nl.t[np.argmax(err)])
+        values[f"max_V_{tag}"] = float(np.abs(nl.u).max())
+        values[f"max_theta_{tag}"] = float(np.abs(nl.x[:, 0]).max())
+        values[f"r_final_{tag}"] = float(nl.x[-1, 2])
+        runs[f"step_{tag}"], runs[f"step_{tag}_linear"] = nl, lin
+    return Outcome(values, runs)
+
+
+def _lqg_runs(p: BallBeamParams, model: str, quick: bool) -> tuple[Run, Run]:
+    """E13/E14: LQG and state feedback, step 0.5 -> 0.8, 1 % motor noise, the same seed."""
+    plant = make_plant(model, p)
+    d = design(plant, 0.5)
+    duration = 5.0 if quick else 10.0
+    kw = {"saturation": p.rated_voltage, "noise": 0.01, "seed": 1}
+    lqg = _closed_loop_run(plant, d.lqg(p), 0.5, 0.8, duration, **kw)
+    lqr = _closed_loop_run(plant, d.state_feedback(), 0.5, 0.8, duration, **kw)
+    return lqg, lqr
+
+
+def _e13(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    lqg, _ = _lqg_runs(p, model, quick)
+    settled = lqg.t >= 2.0
+    err = lqg.extra["x_hat"] - lqg.x
+    values = {
+        "r_estimate_error_max": float(np.abs(err[settled, 2]).max()),
+        "r_estimate_error_rms": float(np.sqrt(np.mean(err[settled, 2] ** 2))),
+        "theta_estimate_error_rms": float(np.sqrt(np.mean(err[settled, 0] ** 2))),
+    }
+    return Outcome(values, {"lqg": lqg})
+
+
+def _e14(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    lqg, lqr = _lqg_runs(p, model, quick)
+    last = lqg.t >= lqg.t[-1] - 2.0
+    values = {
+        "r_final_lqg": float(lqg.x[last, 2].mean()),
+        "r_final_lqr": float(lqr.x[last, 2].mean()),
+        "max_r_difference": float(np.abs(lqg.x[:, 2] - lqr.x[:, 2]).max()),
+        "max_V_lqg": float(np.abs(lqg.u).max()),
+    }
+    return Outcome(values, {"lqg": lqg, "lqr": lqr})
+
+
+E7_RHOS = (1.0, 0.1, 0.01, 0.001)
+E8_RHOS = (1.0, 0.1, 0.01)
+E9_RHOS = (1.0, 0.1, 0.01)
+
 #: The seed's rounded trim voltage (its bbsetup.m ``Uoffset``): E4 runs at it as the seed did.
 SEED_OFFSET_V = 0.68772
 
@@ -258,6 +388,85 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("eig_fast", "fast eigenvalue, 1/s", "-9.0"),
         ),
         measure=_e6,
+    ),
+    Experiment(
+        id="E7",
+        title="LQR on r only, ρ sweep, step 0.5 → 0.4 m",
+        seed_figure="13",
+        description=(
+            "R1 = diag(0, 0, 1, 0), designed at r = 0.5 m, no voltage limit (as the seed). "
+            "Large ρ converges slowly; on the nonlinear model small ρ drives the gear toward "
+            "top dead centre."
+        ),
+        quantities=_sweep_quantities(E7_RHOS, {"r1": "slow"}),
+        measure=_lqr_sweep((0.0, 0.0, 1.0, 0.0), E7_RHOS, 0.5, 0.4, 20.0),
+    ),
+    Experiment(
+        id="E8",
+        title="LQR, R1 = diag(1, 0, 2.2, 0), ρ sweep, step 0.2 → 0.8 m",
+        seed_figure="14",
+        description="θ in the cost: no over-centre motion; the ball converges slowly, overshoots.",
+        quantities=_sweep_quantities(E8_RHOS, {}),
+        measure=_lqr_sweep((1.0, 0.0, 2.2, 0.0), E8_RHOS, 0.2, 0.8, 15.0),
+    ),
+    Experiment(
+        id="E9",
+        title="LQR, R1 = diag(1, 0, 4, 0), ρ sweep: the 4 V limit",
+        seed_figure="15",
+        description=(
+            "The seed's final weights; ρ is limited to 0.1 by the motor's 4 V (unsaturated runs "
+            "show the voltage each ρ asks for)."
+        ),
+        quantities=_sweep_quantities(E9_RHOS, {"V0.1": "≤ 4 (the limit)", "V0.01": "> 4"}),
+        measure=_lqr_sweep(FINAL_Q, E9_RHOS, 0.2, 0.8, 15.0),
+    ),
+    Experiment(
+        id="E10",
+        title="Final LQR, linear against nonlinear",
+        seed_figure="16, 17",
+        description=(
+            "R1 = diag(1, 0, 4, 0), ρ = 0.1, the 4 V limit, steps 0.5 → 0.6 and 0.2 → 0.8 m, "
+            "on the nonlinear model and on its linearization at 0.5 m."
+        ),
+        quantities=(
+            Quantity("max_r_error_0.2_0.8", "0.2 → 0.8: largest |r_nl − r_lin|, m", "about 0.02"),
+            Quantity("t_max_r_error_0.2_0.8", "0.2 → 0.8: at, s", "about 2.5"),
+            Quantity("max_V_0.2_0.8", "0.2 → 0.8: largest |V|, V", "≤ 4"),
+            Quantity("max_theta_0.2_0.8", "0.2 → 0.8: largest |θ|, rad", "< π/2"),
+            Quantity("r_final_0.2_0.8", "0.2 → 0.8: final r, m", "offset from the fixed trim"),
+            Quantity("max_r_error_0.5_0.6", "0.5 → 0.6: largest |r_nl − r_lin|, m", "small"),
+        ),
+        measure=_e10,
+    ),
+    Experiment(
+        id="E13",
+        title="Kalman observer, step 0.5 → 0.8 m, noisy quantized measurements",
+        seed_figure="20",
+        description=(
+            "The multi-rate Kalman filter (encoder 2π/512 at 100 Hz, ultrasonic every 0.1 s "
+            "with its 110 ms lag and 1 % error) inside LQG, 1 % motor noise; errors after 2 s."
+        ),
+        quantities=(
+            Quantity("r_estimate_error_max", "largest |r̂ − r|, m", '"working correctly"'),
+            Quantity("r_estimate_error_rms", "RMS r̂ − r, m", "—"),
+            Quantity("theta_estimate_error_rms", "RMS θ̂ − θ, rad", "—"),
+        ),
+        measure=_e13,
+    ),
+    Experiment(
+        id="E14",
+        title="Output feedback (LQG) against state feedback",
+        seed_figure="21",
+        description="The same step, noise and seed under LQG and under LQR on the true state.",
+        quantities=(
+            Quantity("r_final_lqg", "LQG: mean r over the last 2 s, m", "≈ LQR"),
+            Quantity("r_final_lqr", "LQR: mean r over the last 2 s, m", "≈ 0.813"),
+            Quantity(
+                "max_r_difference", "largest |r_LQG − r_LQR|, m", "no large visible difference"
+            ),
+            Quantity("max_V_lqg", "LQG: largest |V|, V", "—"),
+        ),
+        measure=_e14,
     ),
 )
 

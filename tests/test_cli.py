@@ -154,3 +154,80 @@ def test_simulate_linear_model(tmp_path):
     )
     run = Run.load(out)
     assert run.meta["model"] == "linear" and run.x[-1, 0] < 0
+
+
+def test_design_json_reproduces_the_seed_gain():
+    import json
+
+    res = run_cli(
+        "design", "--model", "ode", "--r", "0.5", "--q", "1,0,4,0", "--rho", "0.1", "--json"
+    )
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    assert {"K", "L", "closed_loop_eigenvalues", "observer_eigenvalues", "model", "r"} <= set(doc)
+    np.testing.assert_allclose(doc["K"], [3.5229, 0.23233, -6.6108, -14.586], rtol=1e-3)
+    assert np.array(doc["L"]).shape == (4, 2)
+    assert all(re < 0 for re, _ in doc["closed_loop_eigenvalues"] + doc["observer_eigenvalues"])
+
+
+def test_simulate_lqg_writes_measurements_and_estimates(tmp_path):
+    out = tmp_path / "lqg.npz"
+    args = [
+        "simulate",
+        "--model",
+        "ode",
+        "--controller",
+        "lqg",
+        "--r0",
+        "0.5",
+        "--ref",
+        "0.5,0.7@1",
+        "--noise",
+        "0.01",
+        "--seed",
+        "2",
+        "--duration",
+        "3",
+        "--out",
+        str(out),
+    ]
+    assert main(args) == 0
+    run = Run.load(out)
+    assert {"r_ref", "y", "x_hat"} <= set(run.extra)
+    assert run.extra["x_hat"].shape == run.x.shape and run.extra["y"].shape == (run.t.size, 2)
+    assert run.extra["r_ref"][0] == 0.5 and run.extra["r_ref"][-1] == 0.7
+    assert np.abs(run.u).max() <= 4.0  # saturated at 4 V by default in closed loop
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--rho", "0"], "rho must be > 0, got 0"),
+        (["--rho", "-2"], "rho must be > 0"),
+        (["--q", "1,0,4"], "q must have shape (4,)"),
+        (["--q", "1,0,-4,0"], "q entries must be >= 0"),
+        (["--q", "1,0,nan,0"], "q"),
+        (["--ref", "1.0"], "reference 1.0 m must be in (0, 1.0) m"),
+        (["--ref", "0.5,0.9@x"], "is not R or R@T"),
+        (["--r-lin", "1.2"], "--r-lin must be in (0, 1.0) m"),
+        (["--noise", "-0.1"], "--noise must be >= 0"),
+        (["--saturation", "-1"], "--saturation must be >= 0"),
+    ],
+)
+def test_bad_closed_loop_input_exit_2(tmp_path, args, message):
+    out = tmp_path / "out.npz"
+    res = run_cli(
+        "simulate",
+        "--model",
+        "ode",
+        "--controller",
+        "lqr",
+        "--duration",
+        "0.5",
+        "--out",
+        str(out),
+        *args,
+    )
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists()
