@@ -227,6 +227,67 @@ def cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_covariance(args: argparse.Namespace) -> int:
+    """Lyapunov covariance against batched Monte Carlo of the stationary closed loop."""
+    from bbmujoco.batch import make_batch
+    from bbmujoco.covariance import monte_carlo, predict
+    from bbmujoco.report import progress_bar
+
+    p = load_params(args.params)
+    if args.noise <= 0:
+        raise UserError(f"--noise must be > 0 (0.01 is the seed's 1 %), got {args.noise}")
+    if args.runs < 2:
+        raise UserError(f"--runs must be >= 2 (for a confidence interval), got {args.runs}")
+    if not args.duration > args.settle:
+        raise UserError(
+            f"--duration must exceed the {args.settle} s settling time, got {args.duration}"
+        )
+    args.r_lin = 0.5
+    d = _design(args, p)
+    prediction = predict(d, p, args.noise)
+    batch = make_batch(args.model, p, min(args.wave, args.runs), nthread=args.threads)
+    mc = monte_carlo(
+        batch,
+        d,
+        args.noise,
+        seed=args.seed,
+        runs=args.runs,
+        duration=args.duration,
+        settle=args.settle,
+        saturation=p.rated_voltage,
+        progress=lambda f: progress_bar(f, f"{args.model} Monte Carlo"),
+    )
+    doc = {
+        "model": args.model,
+        "noise": args.noise,
+        "lyapunov": prediction.continuous.tolist(),
+        "lyapunov_sampled": prediction.sampled.tolist(),
+        "monte_carlo": mc.covariance.tolist(),
+        "ci": mc.ci.tolist(),
+        "K": prediction.K.tolist(),
+        "runs": mc.runs,
+        "duration": mc.duration,
+        "std": {
+            "theta": float(np.sqrt(mc.covariance[0, 0])),
+            "r": float(np.sqrt(mc.covariance[2, 2])),
+            "u": mc.std_u,
+        },
+        "saturated_fraction": mc.saturated_fraction,
+    }
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    with np.printoptions(precision=4, linewidth=100):
+        for key in ("lyapunov", "lyapunov_sampled", "monte_carlo", "ci"):
+            print(f"{key} diagonal: {np.diag(np.array(doc[key]))}")
+    s = doc["std"]
+    print(
+        f"{mc.runs} runs of {mc.duration} s: std theta = {np.degrees(s['theta']):.3f} deg, "
+        f"r = {1e3 * s['r']:.3f} mm, u = {s['u']:.3f} V; saturated {mc.saturated_fraction:.2%}"
+    )
+    return 0
+
+
 def _add_design(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--q",
@@ -332,6 +393,20 @@ def build_parser() -> argparse.ArgumentParser:
         op_p.add_argument("--r", type=finite, default=0.5, help="ball position, m")
         op_p.add_argument("--json", action="store_true", help="print JSON")
         op_p.set_defaults(func=func)
+
+    cov_p = sub.add_parser("covariance", help="Lyapunov covariance against Monte Carlo")
+    _add_common(cov_p)
+    _add_model(cov_p)
+    _add_design(cov_p)
+    cov_p.add_argument("--noise", type=finite, default=0.01, help="motor noise, fraction of 4 V")
+    cov_p.add_argument("--seed", type=int, default=0, help="seed of the runs' noise")
+    cov_p.add_argument("--runs", type=int, default=128, help="Monte Carlo runs")
+    cov_p.add_argument("--duration", type=positive, default=40.0, help="length of each run, s")
+    cov_p.add_argument("--settle", type=finite, default=5.0, help="discarded start, s")
+    cov_p.add_argument("--wave", type=int, default=64, help="runs stepped together")
+    cov_p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    cov_p.add_argument("--json", action="store_true", help="print JSON")
+    cov_p.set_defaults(func=cmd_covariance)
 
     rep_p = sub.add_parser("reproduce", help="run the whole study and write a report")
     _add_common(rep_p)

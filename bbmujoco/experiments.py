@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bbmujoco import motor_test_rig
+from bbmujoco.batch import make_batch
+from bbmujoco.covariance import monte_carlo, predict
 from bbmujoco.design import FINAL_Q, design
 from bbmujoco.operating_point import Linearization, linearize, trim
 from bbmujoco.params import BallBeamParams
@@ -282,6 +284,63 @@ def _e14(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     return Outcome(values, {"lqg": lqg, "lqr": lqr})
 
 
+STATE_NAMES = ("theta", "theta_dot", "r", "r_dot")
+SEED_LYAPUNOV = ("6.2e-4", "0.11", "9.1e-6", "3.6e-6")
+SEED_SIMULINK = ("5.2e-4", "0.097", "2.9e-6", "2.0e-6")
+
+
+def _monte_carlo(p: BallBeamParams, model: str, noise: float, runs: int, duration: float):
+    d = design(make_plant(model, p), 0.5)
+    batch = make_batch(model, p, min(64, runs))
+    mc = monte_carlo(
+        batch, d, noise, seed=11, runs=runs, duration=duration, saturation=p.rated_voltage
+    )
+    return d, mc
+
+
+def _e11(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    d, mc = _monte_carlo(p, model, 0.01, 32 if quick else 128, 20.0 if quick else 40.0)
+    pred = predict(d, p, 0.01)
+    values: dict[str, float] = {"runs": mc.runs}
+    for i, name in enumerate(STATE_NAMES):
+        values[f"lyapunov_{name}"] = pred.continuous[i, i]
+        values[f"sampled_{name}"] = pred.sampled[i, i]
+        values[f"mc_{name}"] = mc.covariance[i, i]
+        values[f"ci_{name}"] = mc.ci[i, i]
+        values[f"ratio_{name}"] = mc.covariance[i, i] / pred.sampled[i, i]
+    values["theta_dot_sampled_over_continuous"] = pred.sampled[1, 1] / pred.continuous[1, 1]
+    return Outcome(values)
+
+
+def _e11_quantities() -> tuple[Quantity, ...]:
+    out = []
+    for i, name in enumerate(STATE_NAMES):
+        out += [
+            Quantity(f"lyapunov_{name}", f"Σ[{name}] continuous Lyapunov", SEED_LYAPUNOV[i]),
+            Quantity(f"sampled_{name}", f"Σ[{name}] sampled loop (100 Hz, held noise)", "—"),
+            Quantity(f"mc_{name}", f"Σ[{name}] Monte Carlo", f"{SEED_SIMULINK[i]} (Simulink)"),
+            Quantity(f"ci_{name}", f"Σ[{name}] Monte Carlo 95 % half-width", "—"),
+            Quantity(f"ratio_{name}", f"Σ[{name}] Monte Carlo / sampled", "—"),
+        ]
+    out.append(
+        Quantity("theta_dot_sampled_over_continuous", "θ̇ variance, sampled / continuous", "—")
+    )
+    out.append(Quantity("runs", "Monte Carlo runs", "1"))
+    return tuple(out)
+
+
+def _e12(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    values: dict[str, float] = {}
+    for noise in (0.01, 0.1):
+        _, mc = _monte_carlo(p, model, noise, 16 if quick else 64, 15.0 if quick else 30.0)
+        tag = f"{round(100 * noise)}pct"
+        values[f"std_r_mm_{tag}"] = 1e3 * math.sqrt(mc.covariance[2, 2])
+        values[f"std_theta_deg_{tag}"] = math.degrees(math.sqrt(mc.covariance[0, 0]))
+        values[f"std_u_{tag}"] = mc.std_u
+        values[f"saturated_{tag}"] = mc.saturated_fraction
+    return Outcome(values)
+
+
 E7_RHOS = (1.0, 0.1, 0.01, 0.001)
 E8_RHOS = (1.0, 0.1, 0.01)
 E9_RHOS = (1.0, 0.1, 0.01)
@@ -437,6 +496,35 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("max_r_error_0.5_0.6", "0.5 → 0.6: largest |r_nl − r_lin|, m", "small"),
         ),
         measure=_e10,
+    ),
+    Experiment(
+        id="E11",
+        title="Closed-loop covariance: Lyapunov against Monte Carlo, 1 % motor noise",
+        seed_figure="—",
+        description=(
+            "The seed's regulator at mid-beam under 1 % band-limited motor noise. The "
+            "continuous Lyapunov solution is the seed's Σ; the sampled one is exact for the loop "
+            "that runs (100 Hz hold, noise held 6 ms); the Monte Carlo runs seeded copies in "
+            "lock step and gives a 95 % interval on each entry."
+        ),
+        quantities=_e11_quantities(),
+        measure=_e11,
+    ),
+    Experiment(
+        id="E12",
+        title="Closed loop with 1 % and 10 % motor noise",
+        seed_figure="18, 19",
+        description="Standard deviations of r, θ and the voltage (batched Monte Carlo, 4 V limit).",
+        quantities=(
+            Quantity("std_r_mm_1pct", "1 %: std r, mm", "3 (Lyapunov); 1.7 (Simulink)"),
+            Quantity("std_theta_deg_1pct", "1 %: std θ, deg", "1.4"),
+            Quantity("std_u_1pct", "1 %: std V, V", "—"),
+            Quantity("std_r_mm_10pct", "10 %: std r, mm", "16"),
+            Quantity("std_theta_deg_10pct", "10 %: std θ, deg", "13"),
+            Quantity("std_u_10pct", "10 %: std V, V", "about 1"),
+            Quantity("saturated_10pct", "10 %: fraction of time at 4 V", "routinely reaches 4 V"),
+        ),
+        measure=_e12,
     ),
     Experiment(
         id="E13",

@@ -34,13 +34,32 @@ def _section(exp: Experiment, outcomes: dict[str, Outcome]) -> list[str]:
     return lines + [""]
 
 
-def _progress(done: int, total: int, label: str) -> None:
-    width = 30
-    filled = width * done // total
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label:<24}")
-    sys.stderr.flush()
-    if done == total:
+_last_drawn: dict[str, int] = {}
+
+
+def progress_bar(fraction: float, label: str, width: int = 30) -> None:
+    """Draw a one-line progress bar on stderr, redrawn only when its percentage changes.
+
+    On a terminal the bar redraws in place; elsewhere (a log) only the completed line is
+    written.
+    """
+    percent = int(100 * min(max(fraction, 0.0), 1.0))
+    if _last_drawn.get(label) == percent:
+        return
+    _last_drawn[label] = percent
+    done = percent >= 100
+    if not (sys.stderr.isatty() or done):
+        return
+    filled = width * percent // 100
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {percent:3d}% {label:<28}")
+    if done:
         sys.stderr.write("\n")
+        del _last_drawn[label]
+    sys.stderr.flush()
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    progress_bar(done / total, f"{done}/{total} {label}")
 
 
 def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, dict[str, Outcome]]:

@@ -14,10 +14,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco.analytic import on_beam
 from bbmujoco.errors import UserError
+from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import MujocoPlant, Plant, steps_per
 from bbmujoco.run import Run
 from bbmujoco.sensors import NOISE_HOLD, SensorConfig, SensorModel, motor_noise_intensity
@@ -91,6 +92,31 @@ class Reference:
         return self.values[max(i, 0)]
 
 
+def hold_chunks(k: int, n_sub: int, n_hold: int) -> list[tuple[int, int]]:
+    """Split control period ``k`` (``n_sub`` steps) at the noise-hold boundaries.
+
+    Returns ``(noise sample index, steps)`` pairs covering the period, the noise held
+    ``n_hold`` steps per sample from t = 0.
+    """
+    chunks = []
+    j, end = k * n_sub, (k + 1) * n_sub
+    while j < end:
+        nxt = min(end, (j // n_hold + 1) * n_hold)
+        chunks.append((j // n_hold, nxt - j))
+        j = nxt
+    return chunks
+
+
+def noise_samples(
+    p: BallBeamParams, fraction: float, n_samples: int, rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """Held motor-noise samples, V: Gaussian with variance Sw / hold (zeros if no noise)."""
+    if fraction <= 0:
+        return np.zeros(n_samples)
+    sigma = math.sqrt(motor_noise_intensity(p, fraction) / NOISE_HOLD)
+    return sigma * rng.standard_normal(n_samples)
+
+
 def simulate(
     plant: Plant,
     controller: Controller,
@@ -145,8 +171,7 @@ def simulate(
     n_hold = steps_per(NOISE_HOLD, plant.timestep)
     n = int(math.floor(duration / period + 1e-9)) + 1
     noise_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
-    sigma = math.sqrt(motor_noise_intensity(plant.params, noise) / NOISE_HOLD)
-    w = sigma * noise_rng.standard_normal(n * n_sub // n_hold + 2) if noise > 0 else None
+    w = noise_samples(plant.params, noise, n * n_sub // n_hold + 2, noise_rng)
     sensor = SensorModel(plant.params, sensors, sensor_rng)
     limit = saturation if saturation else math.inf
 
@@ -186,15 +211,12 @@ def simulate(
                 on_ball_off(t_off)
         if k == n - 1:
             break
-        if w is None:
+        if noise <= 0:
             plant.advance(u[k], n_sub)
             continue
-        j, end = k * n_sub, (k + 1) * n_sub
-        w_log[k] = w[j // n_hold]
-        while j < end:
-            nxt = min(end, (j // n_hold + 1) * n_hold)
-            plant.advance(u[k] + w[j // n_hold], nxt - j)
-            j = nxt
+        w_log[k] = w[k * n_sub // n_hold]
+        for i, steps in hold_chunks(k, n_sub, n_hold):
+            plant.advance(u[k] + w[i], steps)
     extra = {"r_ref": r_ref, "y": y, "w": w_log}
     if x_hat is not None:
         extra["x_hat"] = x_hat

@@ -112,15 +112,20 @@ class StateMap:
     # --- reading ---------------------------------------------------------------------
     def get(self, d: mujoco.MjData) -> NDArray[np.float64]:
         """Read the minimal state ``[theta, theta_dot, r, r_dot]`` from ``d``."""
+        return self.minimal(d.qpos, d.qvel)
+
+    def minimal(self, qpos: ArrayLike, qvel: ArrayLike) -> NDArray[np.float64]:
+        """Minimal states from qpos (..., nq) and qvel (..., nv): shape (..., 4), vectorized."""
         i = self.idx
-        alpha, alpha_dot = d.qpos[i.beam], d.qvel[i.beam_dof]
+        qpos, qvel = np.asarray(qpos), np.asarray(qvel)
+        alpha, alpha_dot = qpos[..., i.beam], qvel[..., i.beam_dof]
         ca, sa = np.cos(alpha), np.sin(alpha)
-        cx, cz = d.qpos[i.ball_x], d.qpos[i.ball_z]
-        vx, vz = d.qvel[i.ball_x_dof], d.qvel[i.ball_z_dof]
-        r = cx * ca + cz * sa
+        cx, cz = qpos[..., i.ball_x], qpos[..., i.ball_z]
+        vx, vz = qvel[..., i.ball_x_dof], qvel[..., i.ball_z_dof]
         h = -cx * sa + cz * ca
+        r = cx * ca + cz * sa
         r_dot = vx * ca + vz * sa + alpha_dot * h
-        return np.array([d.qpos[i.gear], d.qvel[i.gear_dof], r, r_dot])
+        return np.stack([qpos[..., i.gear], qvel[..., i.gear_dof], r, r_dot], axis=-1)
 
     def derivative(self, d: mujoco.MjData) -> NDArray[np.float64]:
         """Minimal state derivative ``[theta_dot, theta_dd, r_dot, r_dd]`` from qvel and qacc.
