@@ -6,3 +6,7 @@ class UserError(ValueError):
 
     The command line prints the message on one line and exits with status 2.
     """
+
+
+#: What to install when MuJoCo has no usable offscreen OpenGL.
+EGL_HINT = "install Mesa's EGL (Debian: apt-get install libegl1 libgl1-mesa-dri)"

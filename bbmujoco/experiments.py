@@ -10,9 +10,11 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from bbmujoco import figures as fig
 from bbmujoco import motor_test_rig
 from bbmujoco.batch import make_batch
 from bbmujoco.covariance import monte_carlo, predict
@@ -52,10 +54,15 @@ class Experiment:
     description: str
     quantities: tuple[Quantity, ...]
     measure: Callable[[BallBeamParams, str, bool], Outcome]
+    #: builds the figures from both models' outcomes (see :mod:`bbmujoco.figures`)
+    figures: Callable[[dict[str, Outcome], Path, str], list[Path]]
+    #: the MuJoCo run replayed as this experiment's video, if motion matters
+    video: str | None = None
 
 
 def _e1(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     values: dict[str, float] = {}
+    runs: dict[str, Run] = {}
     for inertia in ("seed", "physical"):
         q = p.replace(motor_inertia_model=inertia)
         step = (
@@ -65,7 +72,11 @@ def _e1(p: BallBeamParams, model: str, quick: bool) -> Outcome:
         )
         values[f"no_load_rpm_{inertia}"] = step.no_load_speed_rpm
         values[f"tau_ms_{inertia}"] = 1e3 * step.time_constant
-    return Outcome(values)
+        zeros = np.zeros_like(step.t)
+        run = Run(t=step.t, x=np.column_stack([zeros, step.speed, zeros, zeros]), u=zeros + 4.0)
+        run.meta["note"] = "the motor alone: x[:, 1] is the gear speed, rad/s"
+        runs[f"step_{inertia}"] = run
+    return Outcome(values, runs)
 
 
 def _time_to_fraction(t: np.ndarray, y: np.ndarray, target: float, fraction: float) -> float:
@@ -331,6 +342,7 @@ def _e11_quantities() -> tuple[Quantity, ...]:
 
 def _e12(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     values: dict[str, float] = {}
+    runs: dict[str, Run] = {}
     for noise in (0.01, 0.1):
         _, mc = _monte_carlo(p, model, noise, 16 if quick else 64, 15.0 if quick else 30.0)
         tag = f"{round(100 * noise)}pct"
@@ -338,7 +350,18 @@ def _e12(p: BallBeamParams, model: str, quick: bool) -> Outcome:
         values[f"std_theta_deg_{tag}"] = math.degrees(math.sqrt(mc.covariance[0, 0]))
         values[f"std_u_{tag}"] = mc.std_u
         values[f"saturated_{tag}"] = mc.saturated_fraction
-    return Outcome(values)
+        plant = make_plant(model, p)
+        runs[f"noise_{tag}"] = _closed_loop_run(
+            plant,
+            design(plant, 0.5).state_feedback(),
+            0.5,
+            0.5,
+            10.0,
+            saturation=p.rated_voltage,
+            noise=noise,
+            seed=12,
+        )
+    return Outcome(values, runs)
 
 
 E7_RHOS = (1.0, 0.1, 0.01, 0.001)
@@ -363,6 +386,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("tau_ms_physical", "time constant (physical JM), ms", "—"),
         ),
         measure=_e1,
+        figures=fig.motor,
     ),
     Experiment(
         id="E2",
@@ -379,6 +403,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("max_loop_gap", "largest loop-closure error, m", "—"),
         ),
         measure=_e2,
+        figures=fig.compare_models("open_loop_v0", "open loop from rest, V = 0"),
+        video="open_loop_v0",
     ),
     Experiment(
         id="E3",
@@ -395,6 +421,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("slope", "d u0 / d r, V/m", "rises with r"),
         ),
         measure=_e3,
+        figures=fig.trim_curve,
     ),
     Experiment(
         id="E4",
@@ -411,6 +438,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("t_ball_off_seed_offset", "ball leaves at 0.68772 V at, s", "about 17"),
         ),
         measure=_e4,
+        figures=fig.compare_models("seed_offset", "open loop at 0.68772 V", with_linear="linear"),
     ),
     Experiment(
         id="E5",
@@ -429,6 +457,10 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("t_ball_off", "ball leaves the beam at, s", "rolls off the far end"),
         ),
         measure=_e5,
+        figures=fig.compare_models(
+            "trim_step", "trim − 0.02 V step", with_linear="trim_step_linear"
+        ),
+        video="trim_step",
     ),
     Experiment(
         id="E6",
@@ -447,6 +479,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("eig_fast", "fast eigenvalue, 1/s", "-9.0"),
         ),
         measure=_e6,
+        figures=fig.linearization,
     ),
     Experiment(
         id="E7",
@@ -459,6 +492,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ),
         quantities=_sweep_quantities(E7_RHOS, {"r1": "slow"}),
         measure=_lqr_sweep((0.0, 0.0, 1.0, 0.0), E7_RHOS, 0.5, 0.4, 20.0),
+        figures=fig.sweep("LQR on r only, step 0.5 → 0.4 m"),
+        video="rho0.001",
     ),
     Experiment(
         id="E8",
@@ -467,6 +502,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         description="θ in the cost: no over-centre motion; the ball converges slowly, overshoots.",
         quantities=_sweep_quantities(E8_RHOS, {}),
         measure=_lqr_sweep((1.0, 0.0, 2.2, 0.0), E8_RHOS, 0.2, 0.8, 15.0),
+        figures=fig.sweep("LQR R1 = diag(1, 0, 2.2, 0), step 0.2 → 0.8 m"),
     ),
     Experiment(
         id="E9",
@@ -478,6 +514,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ),
         quantities=_sweep_quantities(E9_RHOS, {"V0.1": "≤ 4 (the limit)", "V0.01": "> 4"}),
         measure=_lqr_sweep(FINAL_Q, E9_RHOS, 0.2, 0.8, 15.0),
+        figures=fig.sweep("LQR R1 = diag(1, 0, 4, 0), step 0.2 → 0.8 m"),
     ),
     Experiment(
         id="E10",
@@ -496,6 +533,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("max_r_error_0.5_0.6", "0.5 → 0.6: largest |r_nl − r_lin|, m", "small"),
         ),
         measure=_e10,
+        figures=fig.linear_vs_nonlinear,
+        video="step_0.2_0.8",
     ),
     Experiment(
         id="E11",
@@ -509,6 +548,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ),
         quantities=_e11_quantities(),
         measure=_e11,
+        figures=fig.covariance,
     ),
     Experiment(
         id="E12",
@@ -525,6 +565,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("saturated_10pct", "10 %: fraction of time at 4 V", "routinely reaches 4 V"),
         ),
         measure=_e12,
+        figures=fig.noise_levels,
+        video="noise_10pct",
     ),
     Experiment(
         id="E13",
@@ -540,6 +582,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("theta_estimate_error_rms", "RMS θ̂ − θ, rad", "—"),
         ),
         measure=_e13,
+        figures=fig.observer,
     ),
     Experiment(
         id="E14",
@@ -555,6 +598,8 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("max_V_lqg", "LQG: largest |V|, V", "—"),
         ),
         measure=_e14,
+        figures=fig.lqg_vs_lqr,
+        video="lqg",
     ),
 )
 

@@ -22,13 +22,19 @@ def _fmt(value: float) -> str:
     return f"{value:.4g}"
 
 
-def _section(exp: Experiment, outcomes: dict[str, Outcome]) -> list[str]:
+def _section(
+    exp: Experiment, outcomes: dict[str, Outcome], figures: list[Path], video: Path | None
+) -> list[str]:
     lines = [f"## {exp.id}: {exp.title} (seed Fig. {exp.seed_figure})", "", exp.description, ""]
     lines += ["| quantity | seed | analytic | MuJoCo |", "|---|---|---|---|"]
     for q in exp.quantities:
         cells = [_fmt(outcomes[m].values.get(q.key, math.nan)) for m in MODELS]
         lines.append(f"| {q.label} | {q.seed} | {cells[0]} | {cells[1]} |")
     data = [f"`data/{exp.id}_{m}_{name}.npz`" for m in MODELS for name in outcomes[m].runs]
+    lines.append("")
+    lines += [f"![{exp.id}](figures/{path.name})" for path in figures]
+    if video is not None:
+        lines += ["", f"Video of the MuJoCo run: [videos/{video.name}](videos/{video.name})"]
     if data:
         lines += ["", "Runs: " + ", ".join(data)]
     return lines + [""]
@@ -62,12 +68,12 @@ def _progress(done: int, total: int, label: str) -> None:
     progress_bar(done / total, f"{done}/{total} {label}")
 
 
-def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, dict[str, Outcome]]:
-    """Run the study into ``out`` (``report.md``, ``data/*.npz``); return the outcomes.
+#: Video settings of the full study and of ``--quick``: (fps, (width, height)).
+VIDEO = {False: (30.0, (1280, 720)), True: (15.0, (640, 360))}
 
-    The report is built in a temporary folder beside ``out`` and moved into place at the end,
-    so an interrupted or failed study leaves no half-written report.
-    """
+
+def _check_output(out: Path) -> Path:
+    """Create the output's parent if needed; refuse a path that cannot become the folder."""
     parent = out.resolve().parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -77,24 +83,60 @@ def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, di
         raise UserError(f"output folder {str(out)!r} cannot be created in {str(parent)!r}")
     if out.exists() and not out.is_dir():
         raise UserError(f"output path {str(out)!r} exists and is not a folder")
+    return parent
+
+
+def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, dict[str, Outcome]]:
+    """Run the study into ``out``: ``report.md``, ``figures/``, ``videos/``, ``data/``.
+
+    Every experiment runs on both models; each writes its figures, and those where motion
+    matters a video of the MuJoCo run. The study is built in a temporary folder beside
+    ``out`` and moved into place at the end, so an interrupted or failed study leaves no
+    half-written report. Rendering is checked first: without OpenGL it stops at once.
+    """
+    from bbmujoco.render import Replayer, animate
+
+    parent = _check_output(out)
+    with Replayer(p, 64, 64):
+        pass  # fail early, before minutes of simulation, if there is no usable OpenGL
+    fps, size = VIDEO[quick]
     work = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}."))
     try:
-        (work / "data").mkdir()
+        for sub in ("data", "figures", "videos"):
+            (work / sub).mkdir()
         results: dict[str, dict[str, Outcome]] = {}
-        total = len(EXPERIMENTS) * len(MODELS)
-        for i, exp in enumerate(EXPERIMENTS):
-            results[exp.id] = {}
-            for j, model in enumerate(MODELS):
-                _progress(2 * i + j, total, f"{exp.id} {model}")
-                outcome = exp.measure(p, model, quick)
-                for name, run in outcome.runs.items():
-                    run.save(work / "data" / f"{exp.id}_{model}_{name}.npz")
-                results[exp.id][model] = outcome
+        figures: dict[str, list[Path]] = {}
+        videos: dict[str, Path] = {}
+        steps = [(exp, m) for exp in EXPERIMENTS for m in MODELS]
+        total = len(steps) + len(EXPERIMENTS) + sum(1 for e in EXPERIMENTS if e.video)
+        done = 0
+        for exp, model in steps:
+            _progress(done, total, f"{exp.id} {model}")
+            outcome = exp.measure(p, model, quick)
+            for name, run in outcome.runs.items():
+                run.save(work / "data" / f"{exp.id}_{model}_{name}.npz")
+            results.setdefault(exp.id, {})[model] = outcome
+            done += 1
+        for exp in EXPERIMENTS:
+            _progress(done, total, f"{exp.id} figures")
+            figures[exp.id] = exp.figures(results[exp.id], work / "figures", exp.id)
+            done += 1
+            if exp.video:
+                _progress(done, total, f"{exp.id} video")
+                path = work / "videos" / f"{exp.id}.mp4"
+                run = results[exp.id]["mujoco"].runs[exp.video]
+                animate(run, path, p, fps=fps, size=size)
+                videos[exp.id] = path
+                done += 1
         _progress(total, total, "done")
         lines = ["# The ball-and-beam study, reproduced", ""]
-        lines += [f"Quick run: {quick}. Analytic = the seed's ODE; MuJoCo = the MJCF machine.", ""]
+        lines += [
+            f"Quick run: {quick}. Analytic = the seed's ODE; MuJoCo = the MJCF machine. "
+            "Each table puts the seed's number beside ours from each model.",
+            "",
+        ]
         for exp in EXPERIMENTS:
-            lines += _section(exp, results[exp.id])
+            lines += _section(exp, results[exp.id], figures[exp.id], videos.get(exp.id))
         (work / "report.md").write_text("\n".join(lines))
         if out.exists():
             shutil.rmtree(out)

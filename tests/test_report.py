@@ -1,5 +1,6 @@
 """``reproduce``: the study end to end (quick), and its refusals."""
 
+import imageio.v3 as iio
 import pytest
 
 from bbmujoco.cli import main
@@ -13,8 +14,18 @@ def test_reproduce_quick_writes_the_report(tmp_path, capsys):
     for exp in EXPERIMENTS:
         assert f"## {exp.id}:" in report
     assert "0.68772" in report and len(list((out / "data").glob("*.npz"))) >= 6
+    figures = sorted((out / "figures").glob("*.png"))
+    assert len(figures) >= 14
+    assert {f"{e}.mp4" for e in ("E2", "E10", "E14")} <= {
+        v.name for v in (out / "videos").iterdir()
+    }
+    for exp in EXPERIMENTS:  # every experiment shows a figure in the report
+        assert f"](figures/{exp.id}" in report
+    assert "](videos/E10.mp4)" in report
+    frames = iio.imread(out / "videos" / "E2.mp4", index=None)
+    assert frames.shape[1:] == (360, 640, 3) and len(frames) > 10
     table = capsys.readouterr().out
-    assert "E6" in table and "MuJoCo" in table
+    assert "E6" in table and "MuJoCo" in table and "E14" in table
     assert [p.name for p in (tmp_path / "runs").iterdir()] == ["study"]  # no temp folder left
 
 

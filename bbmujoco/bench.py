@@ -1,0 +1,123 @@
+"""``bbmujoco bench``: steps per second of each way of running the machine, side by side.
+
+Every figure is measured in the same run on the same machine, so the ratios are what
+matters: the closed loop against bare stepping in C (what the controller, the sensors and
+the logging cost), the batch against bare stepping (what the second core brings).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from bbmujoco.batch import make_batch
+from bbmujoco.covariance import monte_carlo
+from bbmujoco.design import design
+from bbmujoco.model import load_model
+from bbmujoco.params import BallBeamParams
+from bbmujoco.plants import make_plant
+from bbmujoco.sim import Reference, simulate
+from bbmujoco.state import StateMap
+
+
+def _best_rate(work: Callable[[], int], repeats: int = 3) -> float:
+    """Best of ``repeats`` runs of ``work`` (which returns its step count), steps per second."""
+    best = 0.0
+    for _ in range(repeats):
+        start = time.perf_counter()
+        steps = work()
+        best = max(best, steps / (time.perf_counter() - start))
+    return best
+
+
+def _bare(p: BallBeamParams, motor: str, nstep: int) -> Callable[[], int]:
+    m = load_model(p, motor=motor)
+    d = mujoco.MjData(m)
+    smap = StateMap(m, p)
+
+    def work() -> int:
+        smap.set(d, [0.0, 0.0, 0.5, 0.0], 0.6877)
+        mujoco.mj_step(m, d, nstep=nstep)
+        return nstep
+
+    return work
+
+
+def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> dict[str, float]:
+    """Measure every rate; ``seconds`` of simulated time per closed-loop measurement."""
+    if quick:
+        seconds = 2.0
+    nstep = int(seconds * 1000)
+    rates: dict[str, float] = {}
+    rates["mj_step_per_s"] = _best_rate(_bare(p, "native", nstep))
+    rates["callback_motor_steps_per_s"] = _best_rate(_bare(p, "callback", nstep))
+
+    plant = make_plant("mujoco", p, motor="native")
+    d = design(plant, 0.5)
+
+    def closed_loop() -> int:
+        simulate(
+            plant,
+            d.lqg(p),
+            [0.0, 0.0, 0.5, 0.0],
+            seconds,
+            reference=Reference.constant(0.6),
+            noise=0.01,
+            saturation=4.0,
+            seed=1,
+        )
+        return nstep
+
+    rates["closed_loop_steps_per_s"] = _best_rate(closed_loop)
+
+    batch = make_batch("mujoco", p, 16 if quick else 64)
+
+    def batched() -> int:
+        monte_carlo(batch, d, 0.01, seed=1, runs=batch.nsim, duration=seconds, settle=0.0)
+        return batch.nsim * nstep
+
+    rates["batch_steps_per_s"] = _best_rate(batched, repeats=2)
+
+    ode = make_plant("ode", p)
+    d_ode = design(ode, 0.5)
+
+    def ode_loop() -> int:
+        simulate(
+            ode,
+            d_ode.state_feedback(),
+            [0.0, 0.0, 0.5, 0.0],
+            seconds / 4,
+            reference=Reference.constant(0.6),
+            saturation=4.0,
+        )
+        return nstep // 4
+
+    rates["ode_steps_per_s"] = _best_rate(ode_loop, repeats=2)
+    rates["render_fps"] = _render_fps(p, 30 if quick else 120)
+    rates["real_time_factor"] = rates["closed_loop_steps_per_s"] * plant.timestep
+    rates["closed_loop_over_mj_step"] = rates["closed_loop_steps_per_s"] / rates["mj_step_per_s"]
+    rates["batch_over_mj_step"] = rates["batch_steps_per_s"] / rates["mj_step_per_s"]
+    rates["callback_over_native"] = rates["callback_motor_steps_per_s"] / rates["mj_step_per_s"]
+    return rates
+
+
+def _render_fps(p: BallBeamParams, frames: int) -> float:
+    """Frames per second of the offscreen renderer at 640x480 (NaN without OpenGL)."""
+    from bbmujoco.render import RenderUnavailable, Replayer
+
+    try:
+        replayer = Replayer(p, width=640, height=480)
+    except RenderUnavailable:
+        return float("nan")
+    with replayer:
+        thetas = np.linspace(-0.3, 0.3, frames)
+
+        def work() -> int:
+            for th in thetas:
+                replayer.frame(th, 0.5, r_ref=0.5)
+            return frames
+
+        return _best_rate(work, repeats=2)

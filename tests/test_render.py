@@ -1,0 +1,182 @@
+"""Offscreen MP4 animation of runs (MUJOCO_GL=egl headless)."""
+
+import subprocess
+import sys
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from bbmujoco.cli import main
+from bbmujoco.errors import UserError
+from bbmujoco.render import Replayer, frame_times, parse_size
+from bbmujoco.run import Run
+
+
+@pytest.fixture(scope="module")
+def closed_loop_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "lqr.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                "ode",
+                "--controller",
+                "lqr",
+                "--r0",
+                "0.2",
+                "--ref",
+                "0.8",
+                "--duration",
+                "6",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    return out
+
+
+def test_animate_a_6s_closed_loop_run(tmp_path, closed_loop_run):
+    video = tmp_path / "lqr.mp4"
+    assert (
+        main(
+            [
+                "animate",
+                str(closed_loop_run),
+                "--out",
+                str(video),
+                "--fps",
+                "20",
+                "--size",
+                "640x360",
+            ]
+        )
+        == 0
+    )
+    frames = iio.imread(video, index=None)
+    assert frames.shape[1:] == (360, 640, 3)
+    assert abs(len(frames) - 6 * 20) <= 0.1 * 6 * 20  # duration x fps
+    assert all(f.std() > 5 for f in frames[::20])  # not blank
+    # the ball moves: the frames at the start and the end differ where the ball was
+    assert np.abs(frames[0].astype(int) - frames[-1].astype(int)).mean() > 0.5
+
+
+def test_the_ball_moves_in_the_rendered_frames(params):
+    with Replayer(params, 320, 240, camera="front") as rep:
+        a, b = rep.frame(0.0, 0.2, r_ref=0.5), rep.frame(0.0, 0.8, r_ref=0.5)
+        c = rep.frame(0.0, 0.2, r_ref=0.5)
+    assert np.abs(a.astype(int) - c).max() <= 1  # same pose, same pixels (to one level)
+    changed = np.argwhere(np.abs(a.astype(int) - b.astype(int)).sum(axis=2) > 30)
+    assert changed.size  # the ball moved: pixels changed at both places
+    cols = changed[:, 1]
+    assert cols.min() < 320 * 0.45 and cols.max() > 320 * 0.55
+
+
+def test_a_ball_off_the_beam_falls_to_the_floor(params, tmp_path):
+    out = tmp_path / "e2.npz"
+    assert main(["simulate", "--model", "ode", "--duration", "4", "--out", str(out)]) == 0
+    run = Run.load(out)
+    with Replayer(params, 64, 64) as rep:
+        times = frame_times(run, 30)
+        balls = rep.ball_positions(run, times)
+    after = times > run.t_ball_off + 0.5
+    assert balls[after, 1].max() < -0.3  # fell below the gear towards the floor at -0.4
+    assert balls[-1, 1] == pytest.approx(-0.4 + params.ball_radius)
+
+
+@pytest.mark.parametrize("text", ["640", "640x", "axb", "641x360", "640x361", "8x8"])
+def test_bad_sizes(text):
+    with pytest.raises(UserError):
+        parse_size(text)
+
+
+def _cli(*args, env=None):
+    import os
+
+    full_env = dict(os.environ, **(env or {}))
+    return subprocess.run(
+        [sys.executable, "-m", "bbmujoco", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=full_env,
+    )
+
+
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("missing", "does not exist"),
+        ("malformed", "is not a readable .npz"),
+        ("wrong_shape", "need t (N,), x (N, 4)"),
+        ("camera", "unknown camera 'side'"),
+        ("size", "--size needs even width and height"),
+        ("folder", "output folder"),
+    ],
+)
+def test_animate_bad_input_exit_2(tmp_path, closed_loop_run, case, message):
+    run = str(closed_loop_run)
+    out = tmp_path / "v.mp4"
+    extra = []
+    if case == "missing":
+        run = str(tmp_path / "nope.npz")
+    elif case == "malformed":
+        run = str(tmp_path / "bad.npz")
+        (tmp_path / "bad.npz").write_text("not a run")
+    elif case == "wrong_shape":
+        run = str(tmp_path / "shape.npz")
+        np.savez(run, t=np.arange(3.0), x=np.zeros((3, 2)), u=np.zeros(3))
+    elif case == "camera":
+        extra = ["--camera", "side"]
+    elif case == "size":
+        extra = ["--size", "641x360"]
+    elif case == "folder":
+        out = tmp_path / "no" / "v.mp4"
+    res = _cli("animate", run, "--out", str(out), *extra)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists() and not list(tmp_path.glob(".v.mp4*"))
+
+
+def test_no_usable_opengl_names_the_package(tmp_path, closed_loop_run):
+    res = _cli(
+        "animate",
+        str(closed_loop_run),
+        "--out",
+        str(tmp_path / "v.mp4"),
+        env={"MUJOCO_GL": "osmesa"},
+    )
+    assert res.returncode == 2
+    assert "libegl1" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "v.mp4").exists()
+
+
+def test_simulate_video_in_one_step(tmp_path):
+    out, video = tmp_path / "r.npz", tmp_path / "r.mp4"
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                "mujoco",
+                "--voltage",
+                "0",
+                "--duration",
+                "3",
+                "--out",
+                str(out),
+                "--video",
+                str(video),
+                "--size",
+                "320x240",
+                "--fps",
+                "10",
+            ]
+        )
+        == 0
+    )
+    frames = iio.imread(video, index=None)
+    assert frames.shape == (30, 240, 320, 3)
