@@ -66,7 +66,11 @@ class Design:
         return StateFeedback(self.lqr.K, self.lin.u0)
 
     def lqg(self, p: BallBeamParams) -> LqgController:
-        """The multi-rate Kalman filter (encoder every period, delayed ultrasonic) feeding K."""
+        """The multi-rate Kalman filter (encoder every period, delayed ultrasonic) feeding K.
+
+        The filter runs on its periodic steady-state gains, as a rig's would: started in
+        that steady state it gives the full filter's estimates (a test holds them equal).
+        """
         s = self.sensors
         estimator = MultiRateKalman(
             self.lin.A,
@@ -79,6 +83,7 @@ class Design:
             r_delay_steps=s.steps(s.ultrasonic_delay),
             x_lin=self.lin.x0,
             u_lin=self.lin.u0,
+            fixed_gains=True,
         )
         return LqgController(self.state_feedback(), estimator)
 

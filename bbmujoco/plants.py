@@ -86,13 +86,10 @@ class MujocoPlant:
 
     def check(self) -> None:
         """Raise :class:`SimulationDiverged` on any MuJoCo warning or non-finite state."""
-        warned = [
-            (mujoco.mjtWarning(i).name, int(w.number))
-            for i, w in enumerate(self.data.warning)
-            if w.number
-        ]
-        if warned:
-            name, count = warned[0]
+        counts = self.data.warning.number
+        if counts.any():
+            i = int(np.flatnonzero(counts)[0])
+            name, count = mujoco.mjtWarning(i).name, int(counts[i])
             raise SimulationDiverged(f"MuJoCo warned {name} ({count}x) at t={self.data.time:.3f} s")
 
     def state(self) -> NDArray[np.float64]:

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bbmujoco.analytic import on_beam
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import MujocoPlant, Plant, steps_per
@@ -86,10 +85,10 @@ class Reference:
             if not 0.0 < r < beam_length:
                 raise UserError(f"reference {r} m must be in (0, {beam_length}) m (on the beam)")
 
-    def at(self, t: float) -> float:
-        """The reference at time ``t``, m."""
-        i = int(np.searchsorted(self.times, t + 1e-12, side="right")) - 1
-        return self.values[max(i, 0)]
+    def at(self, t: ArrayLike) -> NDArray[np.float64]:
+        """The reference at time(s) ``t``, m."""
+        i = np.searchsorted(self.times, np.asarray(t, dtype=float) + 1e-12, side="right") - 1
+        return np.asarray(self.values)[np.maximum(i, 0)]
 
 
 def hold_chunks(k: int, n_sub: int, n_hold: int) -> list[tuple[int, int]]:
@@ -178,7 +177,8 @@ def simulate(
     t = np.arange(n) * period
     x = np.empty((n, 4))
     u = np.empty(n)
-    r_ref = np.empty(n)
+    r_ref = reference.at(t)
+    beam_length = plant.params.beam_length
     y = np.full((n, 2), np.nan)
     w_log = np.zeros(n)
     has_estimate = hasattr(controller, "x_hat")
@@ -195,7 +195,6 @@ def simulate(
         r_reading = sensor.ultrasonic(k, x[:, 2])
         if r_reading is not None:
             y[k, 1] = r_reading
-        r_ref[k] = reference.at(t[k])
         obs = Observation(state=x[k], theta=float(y[k, 0]), r=r_reading)
         u[k] = min(max(controller.command(obs, r_ref[k], u_prev), -limit), limit)
         u_prev = u[k]
@@ -205,7 +204,7 @@ def simulate(
             x_hat[k] = controller.x_hat
         if measure_gap:
             gap = max(gap, plant.loop_gap())
-        if math.isnan(t_off) and not on_beam(plant.params, x[k, 2]):
+        if math.isnan(t_off) and not 0.0 <= x[k, 2] <= beam_length:
             t_off = float(t[k])
             if on_ball_off is not None:
                 on_ball_off(t_off)

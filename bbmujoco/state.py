@@ -9,6 +9,8 @@ back projects the ball centre on the beam: r along it, and its rate including th
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -112,20 +114,40 @@ class StateMap:
     # --- reading ---------------------------------------------------------------------
     def get(self, d: mujoco.MjData) -> NDArray[np.float64]:
         """Read the minimal state ``[theta, theta_dot, r, r_dot]`` from ``d``."""
-        return self.minimal(d.qpos, d.qvel)
+        i = self.idx
+        q, v = d.qpos, d.qvel
+        return np.array(
+            _project(
+                q[i.beam],
+                v[i.beam_dof],
+                q[i.ball_x],
+                q[i.ball_z],
+                v[i.ball_x_dof],
+                v[i.ball_z_dof],
+                q[i.gear],
+                v[i.gear_dof],
+                math.cos,
+                math.sin,
+            )
+        )
 
     def minimal(self, qpos: ArrayLike, qvel: ArrayLike) -> NDArray[np.float64]:
         """Minimal states from qpos (..., nq) and qvel (..., nv): shape (..., 4), vectorized."""
         i = self.idx
-        qpos, qvel = np.asarray(qpos), np.asarray(qvel)
-        alpha, alpha_dot = qpos[..., i.beam], qvel[..., i.beam_dof]
-        ca, sa = np.cos(alpha), np.sin(alpha)
-        cx, cz = qpos[..., i.ball_x], qpos[..., i.ball_z]
-        vx, vz = qvel[..., i.ball_x_dof], qvel[..., i.ball_z_dof]
-        h = -cx * sa + cz * ca
-        r = cx * ca + cz * sa
-        r_dot = vx * ca + vz * sa + alpha_dot * h
-        return np.stack([qpos[..., i.gear], qvel[..., i.gear_dof], r, r_dot], axis=-1)
+        q, v = np.asarray(qpos), np.asarray(qvel)
+        columns = _project(
+            q[..., i.beam],
+            v[..., i.beam_dof],
+            q[..., i.ball_x],
+            q[..., i.ball_z],
+            v[..., i.ball_x_dof],
+            v[..., i.ball_z_dof],
+            q[..., i.gear],
+            v[..., i.gear_dof],
+            np.cos,
+            np.sin,
+        )
+        return np.stack(columns, axis=-1)
 
     def derivative(self, d: mujoco.MjData) -> NDArray[np.float64]:
         """Minimal state derivative ``[theta_dot, theta_dd, r_dot, r_dd]`` from qvel and qacc.
@@ -147,8 +169,22 @@ class StateMap:
         return np.array([d.qvel[i.gear_dof], d.qacc[i.gear_dof], r_dot, r_dd])
 
     def loop_gap(self, d: mujoco.MjData) -> float:
-        """Distance between the lever's far end and the beam's free end, m (needs kinematics)."""
-        lever, beam = self.m.body("lever").id, self.m.body("beam").id
-        lever_end = d.xpos[lever] + d.xmat[lever].reshape(3, 3) @ [0, 0, self.p.lever_length]
-        beam_end = d.xpos[beam] + d.xmat[beam].reshape(3, 3) @ [self.p.beam_length, 0, 0]
-        return float(np.linalg.norm(lever_end - beam_end))
+        """Loop-closure error, m: the length of the ``connect`` constraint's violation.
+
+        MuJoCo lists equality constraints first, so the loop closure's three rows of
+        ``efc_pos`` are the first; they describe the state of the last ``mj_forward`` (or the
+        start of the last ``mj_step``).
+        """
+        pos = d.efc_pos
+        return math.sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2])
+
+
+def _project(alpha, alpha_dot, cx, cz, vx, vz, theta, theta_dot, cos, sin):
+    """The minimal state from the beam angle, the ball centre and their rates.
+
+    r = c . e_t and r_dot = c_dot . e_t + alpha_dot h with h = c . e_n; works on floats (with
+    ``math`` functions) and on arrays (with numpy's).
+    """
+    ca, sa = cos(alpha), sin(alpha)
+    h = -cx * sa + cz * ca
+    return (theta, theta_dot, cx * ca + cz * sa, vx * ca + vz * sa + alpha_dot * h)

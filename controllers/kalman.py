@@ -377,6 +377,12 @@ class MultiRateKalman:
         Initial estimate, absolute (default ``x_lin``); see :meth:`reset`.
     P0 : array_like, shape (4, 4), optional
         Its covariance; see :meth:`reset`.
+    fixed_gains : bool
+        Run on the periodic steady-state gains (what a rig's fixed-gain filter does) instead
+        of propagating the covariance: the phase advances each period and restarts at 0 with
+        each ultrasonic reading. Started from the default P0 with an ultrasonic reading at
+        the first update, it gives the same estimates as the full filter, at a fraction of
+        the cost; :attr:`P` is then the steady-state posterior of the current phase.
 
     Raises
     ------
@@ -399,12 +405,20 @@ class MultiRateKalman:
         u_lin: float = 0.0,
         x0: ArrayLike | None = None,
         P0: ArrayLike | None = None,
+        fixed_gains: bool = False,
     ) -> None:
         require_observable(state_matrix(A), C_MEASURED, "(A, C) with y = [theta, r]")
+        self._fixed = bool(fixed_gains)
         self._model = multirate_model(A, B, dt, Sw, var_theta, var_r, r_period_steps, r_delay_steps)
         self._steady = periodic_kalman_gains(self._model)
         self._x_lin = np.zeros(N_STATES) if x_lin is None else state_vector(x_lin, "x_lin")
         self._u_lin = finite_scalar(u_lin, "u_lin")
+        # per reading pattern (encoder?, ultrasonic?): output rows, operating-point offset
+        self._readings = {}
+        for has_theta, has_r in ((True, True), (True, False), (False, True)):
+            rows = _rows(has_theta, has_r)
+            offset = self._x_lin[[I_THETA, I_R]][rows]
+            self._readings[has_theta, has_r] = (self._model.H[rows], offset, rows)
         self.reset(self._x_lin if x0 is None else x0, P0)
 
     @property
@@ -425,6 +439,8 @@ class MultiRateKalman:
     @property
     def P(self) -> NDArray[np.float64]:
         """Current error covariance of the 4 physical states."""
+        if self._fixed:
+            return self._steady.P_post[self._phase][:N_STATES, :N_STATES].copy()
         return self._P[:N_STATES, :N_STATES].copy()
 
     def reset(self, x0: ArrayLike, P0: ArrayLike | None = None) -> None:
@@ -454,6 +470,7 @@ class MultiRateKalman:
         else:
             self._P = T @ covariance(P0, "P0", N_STATES) @ T.T
         self._predict_next = False
+        self._phase = 0
 
     def update(
         self, u_prev: float, y_theta: float | None, y_r: float | None
@@ -481,11 +498,28 @@ class MultiRateKalman:
         m = self._model
         if self._predict_next:
             self._z = m.Phi @ self._z + m.Gamma * (u_prev - self._u_lin)
-            self._P = _predict(m, self._P)
+            if not self._fixed:
+                self._P = _predict(m, self._P)
         self._predict_next = True
-        rows = _rows(readings[0] is not None, readings[1] is not None)
-        if rows:
-            y = np.array([readings[row] for row in rows]) - self._x_lin[[I_THETA, I_R]][rows]
+        has_theta, has_r = readings[0] is not None, readings[1] is not None
+        if not (has_theta or has_r):
+            return self.x_hat
+        H, offset, rows = self._readings[has_theta, has_r]
+        y = np.array([readings[row] for row in rows]) - offset
+        if self._fixed:
+            last = m.r_period_steps - 1
+            self._phase = 0 if has_r else min(self._phase + 1, last)
+            gain = self._steady.gains[self._phase][:, rows]
+        else:
+            gain, self._P = _correct(self._P, H, m.variances[rows])
+        self._z = self._z + gain @ (y - H @ self._z)
+        return self.x_hat
+        y = np.array([readings[row] for row in rows]) - self._x_lin[[I_THETA, I_R]][rows]
+        if self._fixed:
+            last = m.r_period_steps - 1
+            self._phase = 0 if readings[1] is not None else min(self._phase + 1, last)
+            gain = self._steady.gains[self._phase][:, rows]
+        else:
             gain, self._P = _correct(self._P, m.H[rows], m.variances[rows])
-            self._z = self._z + gain @ (y - m.H[rows] @ self._z)
+        self._z = self._z + gain @ (y - m.H[rows] @ self._z)
         return self.x_hat

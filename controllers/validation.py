@@ -4,6 +4,7 @@ Every check raises :class:`~controllers.errors.DesignError` with a one-line mess
 the bad value and what is allowed.
 """
 
+import math
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -28,7 +29,7 @@ def finite_scalar(value: float, name: str) -> float:
         out = float(value)
     except (TypeError, ValueError) as err:
         raise DesignError(f"{name} must be a finite number, got {value!r}") from err
-    if not np.isfinite(out):
+    if not math.isfinite(out):
         raise DesignError(f"{name} must be a finite number, got {out}")
     return out
 
@@ -91,7 +92,14 @@ def output_matrix(C: ArrayLike) -> NDArray[np.float64]:
 
 
 def state_vector(x: ArrayLike, name: str) -> NDArray[np.float64]:
-    """Return a state ``[theta, theta_dot, r, r_dot]`` as a float array of shape (4,)."""
+    """Return a state ``[theta, theta_dot, r, r_dot]`` as a float array of shape (4,).
+
+    The common case (a finite float array of the right shape, as the simulation loop hands
+    every period) takes a fast path; anything else gets :func:`finite_array`'s checks.
+    """
+    if isinstance(x, np.ndarray) and x.shape == (N_STATES,) and x.dtype == np.float64:
+        if math.isfinite(x[0] + x[1] + x[2] + x[3]):
+            return x.copy()
     return finite_array(x, name, (N_STATES,))
 
 

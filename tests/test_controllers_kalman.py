@@ -155,6 +155,20 @@ def test_estimation_error_matches_filter_covariance():
     assert np.all(np.abs(error.mean(axis=0)) < 0.2 * error.std(axis=0))
 
 
+def test_fixed_periodic_gains_give_the_full_filters_estimates():
+    """Started in the periodic steady state, the fixed-gain filter is the full filter."""
+    states, volts, y_theta, y_r = _simulate(np.random.default_rng(4), 3_000, lambda t: 0.1)
+    full = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    fixed = MultiRateKalman(
+        SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY, fixed_gains=True
+    )
+    est_full, cov_full = _filter(full, volts, y_theta, y_r)
+    est_fixed, cov_fixed = _filter(fixed, volts, y_theta, y_r)
+    np.testing.assert_allclose(est_fixed, est_full, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(cov_fixed, cov_full, rtol=1e-4, atol=1e-11)
+    assert np.abs(est_fixed - states).max() > 0  # a real estimate, not the truth
+
+
 def test_modelling_the_ultrasonic_delay_reduces_the_r_error():
     def square_wave(t):
         return 0.2 if (t // 4) % 2 else -0.2

@@ -59,3 +59,16 @@ def test_ball_off_the_beam_has_no_contact(mapped):
     assert sm.set(d, [0, 0, 1.2, 0.3]) == 0.0
     assert d.ncon == 0
     np.testing.assert_allclose(sm.get(d), [0, 0, 1.2, 0.3], atol=1e-12)
+
+
+def test_loop_gap_is_the_geometric_gap_of_lever_end_and_beam_end(mapped, params):
+    m, d, sm = mapped
+    sm.set(d, [0.3, 5.0, 0.5, 0.2], voltage=4.0)
+    mujoco.mj_step(m, d, nstep=50)  # the soft closure opens a little under load
+    mujoco.mj_forward(m, d)
+    lever, beam = m.body("lever").id, m.body("beam").id
+    lever_end = d.xpos[lever] + d.xmat[lever].reshape(3, 3) @ [0, 0, params.lever_length]
+    beam_end = d.xpos[beam] + d.xmat[beam].reshape(3, 3) @ [params.beam_length, 0, 0]
+    geometric = np.linalg.norm(lever_end - beam_end)
+    assert geometric > 1e-9  # a real gap to compare
+    assert sm.loop_gap(d) == pytest.approx(geometric, rel=1e-9)
