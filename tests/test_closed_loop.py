@@ -2,17 +2,13 @@
 
 import numpy as np
 import pytest
+from seed_reference import SEED_K, SEED_KO
 
 from bbmujoco.design import design
 from bbmujoco.experiments import by_id
 from bbmujoco.plants import LinearPlant, make_plant
 from bbmujoco.sim import Reference, simulate
 from controllers import StateFeedback, design_dlqr
-
-SEED_K = np.array([3.5229, 0.23233, -6.6108, -14.586])
-SEED_KO = np.array(
-    [[100.56, -0.0010507], [5055.9, -0.074048], [-0.0069212, 0.4042], [-0.211, 0.081691]]
-)
 
 
 @pytest.fixture(scope="module")

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy.linalg import expm
+from seed_reference import SEED_A, SEED_B, SEED_KO, SEED_SV, SEED_SW
 
 from controllers import (
     C_MEASURED,
@@ -15,15 +16,6 @@ from controllers import (
     quantization_variance,
 )
 
-SEED_A = np.array(
-    [[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]], dtype=float
-)
-SEED_B = np.array([0, 52.913, 0, 0], dtype=float)
-SEED_KO = np.array(
-    [[100.56, -0.0010507], [5055.9, -0.074048], [-0.0069212, 0.4042], [-0.211, 0.081691]]
-)
-SW = 1.6e-3  # V^2 s, 1 % motor noise
-SV = np.diag([1.26e-7, 8.3e-7])
 DT = 0.01
 VAR_THETA = quantization_variance(ENCODER_QUANTUM)
 VAR_R = quantization_variance(0.01 * 1.0)
@@ -31,21 +23,21 @@ DELAY, PERIOD = 11, 10
 
 
 def test_observer_gain_reproduces_seed():
-    design = design_lqe(SEED_A, SEED_B, C_MEASURED, SW, SV)
+    design = design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, SEED_SV)
     np.testing.assert_allclose(design.L, SEED_KO, rtol=5e-3)
     assert np.all(design.closed_loop_eigenvalues.real < 0)
     residual = (
         SEED_A @ design.P
         + design.P @ SEED_A.T
-        + SW * np.outer(SEED_B, SEED_B)
-        - design.P @ C_MEASURED.T @ np.linalg.solve(SV, C_MEASURED @ design.P)
+        + SEED_SW * np.outer(SEED_B, SEED_B)
+        - design.P @ C_MEASURED.T @ np.linalg.solve(SEED_SV, C_MEASURED @ design.P)
     )
     assert np.max(np.abs(residual)) < 1e-9 * np.max(np.abs(design.P))
 
 
 def test_observer_accepts_a_diagonal_vector():
-    full = design_lqe(SEED_A, SEED_B, C_MEASURED, SW, SV)
-    vector = design_lqe(SEED_A, SEED_B, C_MEASURED, SW, np.diag(SV))
+    full = design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, SEED_SV)
+    vector = design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, np.diag(SEED_SV))
     np.testing.assert_allclose(vector.L, full.L)
 
 
@@ -58,33 +50,33 @@ def test_observer_errors():
     decoupled = SEED_A.copy()
     decoupled[1, 2] = decoupled[3, 0] = 0.0  # gear and ball independent
     with pytest.raises(DesignError, match=r"\(A, C\) is not observable.*rank 2 < 4"):
-        design_lqe(decoupled, SEED_B, [[1, 0, 0, 0]], SW, [1.26e-7])
+        design_lqe(decoupled, SEED_B, [[1, 0, 0, 0]], SEED_SW, [1.26e-7])
     with pytest.raises(DesignError, match=r"\(A, C\) is not observable.*rank 0 < 4"):
-        design_lqe(SEED_A, SEED_B, np.zeros((2, 4)), SW, SV)
+        design_lqe(SEED_A, SEED_B, np.zeros((2, 4)), SEED_SW, SEED_SV)
     with pytest.raises(DesignError, match=r"Sw must be > 0, got -1"):
-        design_lqe(SEED_A, SEED_B, C_MEASURED, -1.0, SV)
+        design_lqe(SEED_A, SEED_B, C_MEASURED, -1.0, SEED_SV)
     with pytest.raises(DesignError, match=r"Sv must be positive definite"):
-        design_lqe(SEED_A, SEED_B, C_MEASURED, SW, [1.26e-7, 0.0])
+        design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, [1.26e-7, 0.0])
     with pytest.raises(DesignError, match=r"Sv must have shape \(2,\), got \(3,\)"):
-        design_lqe(SEED_A, SEED_B, C_MEASURED, SW, [1, 2, 3])
+        design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, [1, 2, 3])
     with pytest.raises(DesignError, match=r"C must have shape \(2, 4\), got \(2, 3\)"):
-        design_lqe(SEED_A, SEED_B, np.zeros((2, 3)), SW, SV)
+        design_lqe(SEED_A, SEED_B, np.zeros((2, 3)), SEED_SW, SEED_SV)
 
 
 def test_process_noise_is_the_sampled_white_noise_integral():
-    model = multirate_model(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R)
+    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
     s = np.linspace(0, DT, 2001)
     step, transition, integrand = expm(SEED_A * s[1]), np.eye(4), []
     for _ in s:
         integrand.append(transition @ np.outer(SEED_B, SEED_B) @ transition.T)
         transition = step @ transition
-    Qd = SW * np.trapezoid(integrand, s, axis=0)
+    Qd = SEED_SW * np.trapezoid(integrand, s, axis=0)
     np.testing.assert_allclose(model.Qd[:4, :4], Qd, rtol=1e-5, atol=1e-7 * np.max(Qd))
     assert np.all(model.Qd[4:] == 0) and np.all(model.Qd[:, 4:] == 0)
 
 
 def test_shift_register_delivers_r_delayed_by_the_delay():
-    model = multirate_model(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
     rng = np.random.default_rng(0)
     z = np.concatenate([rng.normal(size=4), np.zeros(DELAY)])
     r_history = []
@@ -97,8 +89,8 @@ def test_shift_register_delivers_r_delayed_by_the_delay():
 
 
 def test_periodic_steady_state_is_periodic():
-    model = multirate_model(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY)
-    steady = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R).steady_state
+    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    steady = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R).steady_state
     assert steady.gains.shape == (PERIOD, 4 + DELAY, 2)
     assert np.all(steady.gains[0, :, 1] != 0) and np.all(steady.gains[1:, :, 1] == 0)
     wrapped = model.Phi @ steady.P_post[-1] @ model.Phi.T + model.Qd
@@ -112,7 +104,7 @@ def _simulate(rng, steps, r_ref):
     Returns the states, the applied voltages and the readings (NaN where none arrived); the
     ultrasonic reading at step k is r[k - DELAY] (r[0] before the start) plus noise.
     """
-    model = multirate_model(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, 0)
+    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, 0)
     eigval, eigvec = np.linalg.eigh(model.Qd)
     noise_root = eigvec * np.sqrt(np.clip(eigval, 0, None))
     K = design_lqr(SEED_A, SEED_B, (1, 0, 4, 0), 0.1).K
@@ -144,7 +136,7 @@ def _filter(kf, volts, y_theta, y_r, x_lin=None, u_lin=0.0):
 
 def test_estimation_error_matches_filter_covariance():
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(1), 60_000, lambda _t: 0.0)
-    kf = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
     estimates, covariances = _filter(kf, volts, y_theta, y_r)
     error = (estimates - states)[500:]
     ratio = np.mean(error**2, axis=0) / np.mean(np.diagonal(covariances[500:], 0, 1, 2), axis=0)
@@ -158,9 +150,9 @@ def test_estimation_error_matches_filter_covariance():
 def test_fixed_periodic_gains_give_the_full_filters_estimates():
     """Started in the periodic steady state, the fixed-gain filter is the full filter."""
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(4), 3_000, lambda t: 0.1)
-    full = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    full = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
     fixed = MultiRateKalman(
-        SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY, fixed_gains=True
+        SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY, fixed_gains=True
     )
     est_full, cov_full = _filter(full, volts, y_theta, y_r)
     est_fixed, cov_fixed = _filter(fixed, volts, y_theta, y_r)
@@ -176,7 +168,7 @@ def test_modelling_the_ultrasonic_delay_reduces_the_r_error():
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(2), 3000, square_wave)
     rms = {}
     for delay in (DELAY, 0):
-        kf = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, delay)
+        kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, delay)
         estimates, _ = _filter(kf, volts, y_theta, y_r)
         rms[delay] = np.sqrt(np.mean((estimates - states)[100:, 2] ** 2))
     assert rms[DELAY] < 0.3 * rms[0]
@@ -185,8 +177,10 @@ def test_modelling_the_ultrasonic_delay_reduces_the_r_error():
 def test_operating_point_shifts_inputs_and_estimates():
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(3), 300, lambda _t: 0.1)
     x_lin, u_lin = np.array([0.0, 0.0, 0.5, 0.0]), 0.68772
-    plain = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R)
-    shifted = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, x_lin=x_lin, u_lin=u_lin)
+    plain = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
+    shifted = MultiRateKalman(
+        SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, x_lin=x_lin, u_lin=u_lin
+    )
     deviation, _ = _filter(plain, volts, y_theta, y_r)
     absolute, _ = _filter(shifted, volts, y_theta, y_r, x_lin, u_lin)
     np.testing.assert_allclose(absolute - x_lin, deviation, atol=1e-12)
@@ -194,7 +188,7 @@ def test_operating_point_shifts_inputs_and_estimates():
 
 
 def test_first_update_after_reset_only_corrects():
-    kf = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, P0=np.eye(4))
+    kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, P0=np.eye(4))
     x0 = np.array([0.01, -0.2, 0.03, 0.004])
     kf.reset(x0, np.eye(4))
     np.testing.assert_array_equal(kf.update(3.0, None, None), x0)
@@ -219,16 +213,16 @@ def test_first_update_after_reset_only_corrects():
     ],
 )
 def test_multirate_filter_errors(kwargs, match):
-    args = {"dt": DT, "Sw": SW, "var_theta": VAR_THETA, "var_r": VAR_R} | kwargs
+    args = {"dt": DT, "Sw": SEED_SW, "var_theta": VAR_THETA, "var_r": VAR_R} | kwargs
     with pytest.raises(DesignError, match=match):
         MultiRateKalman(SEED_A, SEED_B, **args)
 
 
 def test_bad_readings_and_unobservable_model_raise():
-    kf = MultiRateKalman(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R)
+    kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
     with pytest.raises(DesignError, match=r"y_theta must be a finite number, got nan"):
         kf.update(0.0, float("nan"), None)
     with pytest.raises(DesignError, match=r"u_prev must be a finite number, got inf"):
         kf.update(float("inf"), 0.0, None)
     with pytest.raises(DesignError, match=r"\(A, C\) with y = \[theta, r\] is not observable"):
-        MultiRateKalman(np.zeros((4, 4)), SEED_B, DT, SW, VAR_THETA, VAR_R)
+        MultiRateKalman(np.zeros((4, 4)), SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from seed_reference import SEED_A, SEED_B, SEED_U0
 
 from controllers import (
     ENCODER_QUANTUM,
@@ -16,11 +17,6 @@ from controllers import (
     quantization_variance,
 )
 
-SEED_A = np.array(
-    [[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]], dtype=float
-)
-SEED_B = np.array([0, 52.913, 0, 0], dtype=float)
-U0 = 0.68772  # the seed's trim voltage at r = 0.5 m, V
 X_LIN = np.array([0.0, 0.0, 0.5, 0.0])
 SW, DT = 1.6e-3, 0.01
 VAR_THETA, VAR_R = quantization_variance(ENCODER_QUANTUM), quantization_variance(0.01)
@@ -30,13 +26,13 @@ K = design_lqr(SEED_A, SEED_B, (1, 0, 4, 0), 0.1).K
 
 def _lqg():
     estimator = MultiRateKalman(
-        SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY, x_lin=X_LIN, u_lin=U0
+        SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY, x_lin=X_LIN, u_lin=SEED_U0
     )
-    return LqgController(StateFeedback(K, U0), estimator)
+    return LqgController(StateFeedback(K, SEED_U0), estimator)
 
 
 def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
-    """Drive the exact sampled plant about (X_LIN, U0) through the Controller protocol.
+    """Drive the exact sampled plant about (X_LIN, SEED_U0) through the Controller protocol.
 
     Noise (motor, encoder, ultrasonic) only if an rng is given; the voltage is clipped to
     +-limit before it is applied, and the controller is told the "applied" voltage (or,
@@ -50,7 +46,7 @@ def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
     x = X_LIN.copy()
     controller.reset(x)
     states, applied, estimates = np.zeros((steps, 4)), np.zeros(steps), np.full((steps, 4), np.nan)
-    told = U0
+    told = SEED_U0
     for k in range(steps):
         states[k] = x
         y_r = None
@@ -64,17 +60,17 @@ def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
         x = (
             X_LIN
             + model.Phi @ (x - X_LIN)
-            + model.Gamma * (applied[k] - U0)
+            + model.Gamma * (applied[k] - SEED_U0)
             + noise_root @ noise(4)
         )
     return states, applied, estimates
 
 
 def test_state_feedback_law():
-    law = StateFeedback(K, U0)
+    law = StateFeedback(K, SEED_U0)
     x = np.array([0.01, -0.1, 0.55, 0.02])
-    assert law.voltage(x, 0.6) == pytest.approx(U0 - K @ (x - [0, 0, 0.6, 0]), rel=1e-14)
-    assert law.voltage([0, 0, 0.6, 0], 0.6) == U0
+    assert law.voltage(x, 0.6) == pytest.approx(SEED_U0 - K @ (x - [0, 0, 0.6, 0]), rel=1e-14)
+    assert law.voltage([0, 0, 0.6, 0], 0.6) == SEED_U0
     assert law.command(Observation(state=x), 0.6, 0.0) == law.voltage(x, 0.6)
     with pytest.raises(DesignError, match=r"StateFeedback needs observation.state, got None"):
         law.command(Observation(theta=0.0), 0.6, 0.0)
@@ -86,7 +82,7 @@ def test_state_feedback_law():
 
 def test_noiseless_lqg_reproduces_state_feedback_exactly():
     lqg_states, lqg_volts, estimates = _run(_lqg(), 500, 0.8)
-    sf_states, sf_volts, _ = _run(StateFeedback(K, U0), 500, 0.8)
+    sf_states, sf_volts, _ = _run(StateFeedback(K, SEED_U0), 500, 0.8)
     np.testing.assert_allclose(estimates, lqg_states, atol=1e-9)
     np.testing.assert_allclose(lqg_volts, sf_volts, atol=1e-8)
     np.testing.assert_allclose(lqg_states, sf_states, atol=1e-9)
@@ -100,11 +96,11 @@ def test_noisy_lqg_tracks_to_the_linear_steady_state():
     # The trim rises with r, so u0 - K (x - x_ref) settles slightly past the reference.
     assert offset[2] + X_LIN[2] > r_ref
     lqg_states, lqg_volts, estimates = _run(_lqg(), 8000, r_ref, np.random.default_rng(5))
-    sf_states, _, _ = _run(StateFeedback(K, U0), 8000, r_ref, np.random.default_rng(5))
+    sf_states, _, _ = _run(StateFeedback(K, SEED_U0), 8000, r_ref, np.random.default_rng(5))
     settled = slice(1500, None)
     assert np.mean(lqg_states[settled, 2]) == pytest.approx(X_LIN[2] + offset[2], abs=2e-3)
     assert np.std(lqg_states[settled, 2]) < 1.5 * np.std(sf_states[settled, 2])
-    assert np.max(np.abs(lqg_volts[settled] - U0)) < 4.0
+    assert np.max(np.abs(lqg_volts[settled] - SEED_U0)) < 4.0
     assert np.sqrt(np.mean((estimates - lqg_states)[settled, 2] ** 2)) < 1e-3
 
 

@@ -7,15 +7,11 @@ import numpy as np
 import pytest
 from scipy.integrate import simpson, solve_ivp
 from scipy.linalg import expm
+from seed_reference import SEED_A, SEED_B, SEED_K
 
 from controllers import DesignError, design_dlqr, design_lqr, lqr_weights
 from controllers.validation import checked_solve
 
-SEED_A = np.array(
-    [[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]], dtype=float
-)
-SEED_B = np.array([0, 52.913, 0, 0], dtype=float)
-SEED_K = np.array([3.5229, 0.23233, -6.6108, -14.586])
 Q_FINAL, RHO_FINAL = (1.0, 0.0, 4.0, 0.0), 0.1
 X0 = np.array([0.1, 0.0, -0.1, 0.0])
 

@@ -6,16 +6,13 @@ import sys
 
 import numpy as np
 import pytest
+from seed_reference import SEED_A, SEED_B_COLUMN, SEED_K
 
 from bbmujoco.batch import make_batch
 from bbmujoco.covariance import monte_carlo, predict
 from bbmujoco.design import design
 from bbmujoco.plants import make_plant
 from controllers import lyapunov_covariance
-
-SEED_A = np.array([[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]])
-SEED_B = np.array([[0], [52.913], [0], [0]])
-SEED_K = np.array([3.5229, 0.23233, -6.6108, -14.586])
 
 
 @pytest.fixture(scope="module")
@@ -26,10 +23,12 @@ def designs(params):
 def test_lyapunov_with_the_seed_k_equals_an_independent_solution():
     """Solve A_cl S + S A_cl' + B Sw B' = 0 by Kronecker vectorization; and the seed's Sigma."""
     Sw = (0.01 * 4.0) ** 2
-    S = lyapunov_covariance(SEED_A, SEED_B, SEED_K, Sw)
-    Acl = SEED_A - SEED_B @ SEED_K[None, :]
+    S = lyapunov_covariance(SEED_A, SEED_B_COLUMN, SEED_K, Sw)
+    Acl = SEED_A - SEED_B_COLUMN @ SEED_K[None, :]
     eye = np.eye(4)
-    vec = np.linalg.solve(np.kron(eye, Acl) + np.kron(Acl, eye), -(SEED_B @ SEED_B.T * Sw).ravel())
+    vec = np.linalg.solve(
+        np.kron(eye, Acl) + np.kron(Acl, eye), -(SEED_B_COLUMN @ SEED_B_COLUMN.T * Sw).ravel()
+    )
     np.testing.assert_allclose(S, vec.reshape(4, 4), rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(np.diag(S), [6.2e-4, 0.11, 9.1e-6, 3.6e-6], rtol=0.02)
     assert S[0, 2] == pytest.approx(1.7e-5, rel=0.03)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from seed_reference import SEED_A, SEED_B_COLUMN, SEED_U0
 
 from bbmujoco.analytic import jacobian
 from bbmujoco.errors import UserError
@@ -14,12 +15,6 @@ from bbmujoco.operating_point import (
 )
 from bbmujoco.plants import make_plant
 from controllers.discretize import zoh
-
-SEED_U0 = 0.68772
-SEED_A = np.array(
-    [[0, 1, 0, 0], [0, -9.0169, -14.818, 0], [0, 0, 0, 1], [-0.20967, 0, 0, 0]], dtype=float
-)
-SEED_B = np.array([[0], [52.913], [0], [0]], dtype=float)
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +32,7 @@ def test_seed_table_at_mid_beam(lins, model):
     lin = lins[model]
     assert lin.u0 == pytest.approx(SEED_U0, rel=1e-3)
     np.testing.assert_allclose(lin.A, SEED_A, rtol=0.01, atol=0.01)
-    np.testing.assert_allclose(lin.B, SEED_B, rtol=0.01, atol=0.01)
+    np.testing.assert_allclose(lin.B, SEED_B_COLUMN, rtol=0.01, atol=0.01)
     unstable = lin.eigenvalues[0]
     assert unstable.real == pytest.approx(0.68, abs=0.01) and unstable.imag == 0
     np.testing.assert_allclose(
