@@ -81,8 +81,7 @@ class MujocoPlant:
     def advance(self, voltage: float, nsteps: int) -> None:
         """Hold ``voltage`` over ``nsteps`` physics steps (one C call)."""
         self.data.ctrl[0] = voltage
-        mujoco.mj_step(self.model, self.data, nstep=nsteps)
-        self.check()
+        mujoco.mj_step(self.model, self.data, nsteps)
 
     def check(self) -> None:
         """Raise :class:`SimulationDiverged` on any MuJoCo warning or non-finite state."""
@@ -93,7 +92,12 @@ class MujocoPlant:
             raise SimulationDiverged(f"MuJoCo warned {name} ({count}x) at t={self.data.time:.3f} s")
 
     def state(self) -> NDArray[np.float64]:
-        """The minimal state read back from qpos/qvel."""
+        """The minimal state read back from qpos/qvel; raises if MuJoCo warned since reset.
+
+        The warning check runs here, once per read (once per control period), rather than
+        after every physics chunk: it is the loop's cheapest place for it.
+        """
+        self.check()
         return self.map.get(self.data)
 
     def loop_gap(self) -> float:

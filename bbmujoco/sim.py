@@ -186,6 +186,10 @@ def simulate(
     t_off, gap = math.nan, 0.0
     measure_gap = isinstance(plant, MujocoPlant)
 
+    # the noise boundaries repeat every `cycle` control periods (samples_per_cycle samples)
+    cycle = math.lcm(n_sub, n_hold) // n_sub
+    samples_per_cycle = cycle * n_sub // n_hold
+    chunks = [hold_chunks(k, n_sub, n_hold) for k in range(cycle)]
     plant.reset(x0)
     controller.reset(x0)
     u_prev = 0.0
@@ -213,9 +217,10 @@ def simulate(
         if noise <= 0:
             plant.advance(u[k], n_sub)
             continue
-        w_log[k] = w[k * n_sub // n_hold]
-        for i, steps in hold_chunks(k, n_sub, n_hold):
-            plant.advance(u[k] + w[i], steps)
+        first = (k // cycle) * samples_per_cycle
+        w_log[k] = w[first + chunks[k % cycle][0][0]]
+        for i, steps in chunks[k % cycle]:
+            plant.advance(u[k] + w[first + i], steps)
     extra = {"r_ref": r_ref, "y": y, "w": w_log}
     if x_hat is not None:
         extra["x_hat"] = x_hat

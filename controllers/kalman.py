@@ -419,6 +419,11 @@ class MultiRateKalman:
             rows = _rows(has_theta, has_r)
             offset = self._x_lin[[I_THETA, I_R]][rows]
             self._readings[has_theta, has_r] = (self._model.H[rows], offset, rows)
+        # the steady-state gain columns of each pattern at each phase, contiguous
+        self._fixed_gains = [
+            {key: np.ascontiguousarray(g[:, rows]) for key, (_, _, rows) in self._readings.items()}
+            for g in self._steady.gains
+        ]
         self.reset(self._x_lin if x0 is None else x0, P0)
 
     @property
@@ -509,7 +514,7 @@ class MultiRateKalman:
         if self._fixed:
             last = m.r_period_steps - 1
             self._phase = 0 if has_r else min(self._phase + 1, last)
-            gain = self._steady.gains[self._phase][:, rows]
+            gain = self._fixed_gains[self._phase][has_theta, has_r]
         else:
             gain, self._P = _correct(self._P, H, m.variances[rows])
         self._z = self._z + gain @ (y - H @ self._z)

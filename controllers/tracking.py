@@ -32,6 +32,7 @@ class StateFeedback(Controller):
 
     def __init__(self, K: ArrayLike, u0: float) -> None:
         self._K = finite_array(K, "K", (N_STATES,))
+        self._K_r = float(self._K[I_R])
         self._u0 = finite_scalar(u0, "u0")
 
     @property
@@ -46,7 +47,8 @@ class StateFeedback(Controller):
 
     def voltage(self, x: ArrayLike, r_ref: float) -> float:
         """Return ``u0 - K (x - [0, 0, r_ref, 0])``, V, for the absolute state ``x`` (SI)."""
-        return self._u0 - float(self._K @ (state_vector(x, "x") - reference_state(r_ref)))
+        r_ref = finite_scalar(r_ref, "r_ref")
+        return self._u0 - float(self._K @ state_vector(x, "x")) + self._K_r * r_ref
 
     def reset(self, x0: ArrayLike) -> None:
         """Do nothing: the law has no internal state."""
