@@ -17,6 +17,8 @@ as in ``ddottheta.m``).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -24,9 +26,11 @@ from bbmujoco import kinematics as kin
 from bbmujoco.params import BallBeamParams
 
 
-def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_]:
-    """True where the ball is on the beam, 0 <= r <= L (the seed's test, inclusive)."""
-    r = np.asarray(r, dtype=float)
+def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_] | bool:
+    """True where the ball is on the beam, 0 <= r <= L (the seed's test, inclusive).
+
+    A float gives a bool (cheap, for the stepping loop), an array an array.
+    """
     return (r >= 0.0) & (r <= p.beam_length)
 
 
@@ -56,7 +60,7 @@ def derivatives(
     lk = kin.linkage(p, th, kinematics)
     M, J, R = p.ball_mass, p.ball_inertia, p.ball_radius
     L, d = p.beam_length, p.gear_length
-    on = on_beam(p, r)
+    on = on_beam(p, np.asarray(r))
     r_load = np.where(on, r, 0.0)
     beam_inertia = J + p.beam_inertia + M * r_load**2 + p.lever_mass * L**2
     j_theta = (
@@ -118,3 +122,19 @@ def jacobian(
     B = np.zeros((4, 1))
     B[1, 0] = p.kv / j_theta
     return A, B
+
+
+def rk4(
+    f: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+    x: NDArray[np.float64],
+    h: float,
+    nsteps: int,
+) -> NDArray[np.float64]:
+    """``nsteps`` classical Runge-Kutta steps of size ``h`` (s) of ``x' = f(x)``."""
+    for _ in range(nsteps):
+        k1 = f(x)
+        k2 = f(x + 0.5 * h * k1)
+        k3 = f(x + 0.5 * h * k2)
+        k4 = f(x + h * k3)
+        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x

@@ -113,18 +113,12 @@ class AnalyticBatch:
 
     def advance(self, voltage: NDArray[np.float64], nsteps: int) -> None:
         """Integrate ``nsteps`` RK4 steps at constant voltages."""
-        h, x = self.timestep, self._x
         v = np.asarray(voltage, dtype=float)
 
         def f(state: NDArray[np.float64]) -> NDArray[np.float64]:
             return analytic.derivatives(self.params, state, v, self.kinematics)
 
-        for _ in range(nsteps):
-            k1 = f(x)
-            k2 = f(x + 0.5 * h * k1)
-            k3 = f(x + 0.5 * h * k2)
-            k4 = f(x + h * k3)
-            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x = analytic.rk4(f, self._x, self.timestep, nsteps)
         if not np.all(np.isfinite(x)):
             raise SimulationDiverged("the analytic model diverged in a batched run")
         self._x = x
@@ -135,11 +129,17 @@ class AnalyticBatch:
 
 
 def make_batch(
-    model: str, params: BallBeamParams, nsim: int, *, nthread: int = 0, timestep: float = 0.001
+    model: str,
+    params: BallBeamParams,
+    nsim: int,
+    *,
+    nthread: int = 0,
+    timestep: float = 0.001,
+    kinematics: str = "closed-form",
 ) -> BatchPlant:
-    """A batch of ``model`` ("mujoco" or "ode") plants."""
+    """A batch of ``model`` ("mujoco", native motor; or "ode" with ``kinematics``) plants."""
     if model == "mujoco":
         return MujocoBatch(params, nsim, nthread=nthread, timestep=timestep)
     if model == "ode":
-        return AnalyticBatch(params, nsim, timestep=timestep)
+        return AnalyticBatch(params, nsim, kinematics=kinematics, timestep=timestep)
     raise ValueError(f"model must be mujoco or ode, got {model!r}")

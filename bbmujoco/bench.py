@@ -16,11 +16,10 @@ import numpy as np
 from bbmujoco.batch import make_batch
 from bbmujoco.covariance import monte_carlo
 from bbmujoco.design import design
-from bbmujoco.model import load_model
+from bbmujoco.operating_point import trim
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import make_plant
 from bbmujoco.sim import Reference, simulate
-from bbmujoco.state import StateMap
 
 
 def _best_rate(work: Callable[[], int], repeats: int = 3) -> float:
@@ -34,12 +33,12 @@ def _best_rate(work: Callable[[], int], repeats: int = 3) -> float:
 
 
 def _bare(p: BallBeamParams, motor: str, nstep: int) -> Callable[[], int]:
-    m = load_model(p, motor=motor)
-    d = mujoco.MjData(m)
-    smap = StateMap(m, p)
+    plant = make_plant("mujoco", p, motor=motor)
+    op = trim(plant, 0.5)
+    m, d = plant.model, plant.data
 
     def work() -> int:
-        smap.set(d, [0.0, 0.0, 0.5, 0.0], 0.6877)
+        plant.reset(op.x0, op.u0)
         mujoco.mj_step(m, d, nstep=nstep)
         return nstep
 

@@ -55,6 +55,31 @@ def positive(text: str) -> float:
     return value
 
 
+def integer(minimum: int):
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text!r}")
+        return value
+
+    return parse
+
+
+def duration(text: str) -> float:
+    """Parse a run length: at least one control period, at most a day of simulated time."""
+    value = finite(text)
+    if not SAMPLE_PERIOD <= value <= MAX_DURATION:
+        raise argparse.ArgumentTypeError(
+            f"must be in [{SAMPLE_PERIOD}, {MAX_DURATION:g}] s, got {text!r}"
+        )
+    return value
+
+
 def writable_file(path: str) -> Path:
     """Check that ``path`` can be created (its folder exists and is writable) before work starts."""
     p = Path(path)
@@ -94,11 +119,17 @@ def _check_r(p: BallBeamParams, r: float, name: str) -> None:
         raise UserError(f"{name} must be in [0, {p.beam_length}] m (on the beam), got {r}")
 
 
+#: The physics step must divide both the control period and the motor noise's hold.
+STEP_GRID = 0.002  # s: the greatest common divisor of 10 ms and 6 ms
+MAX_DURATION = 86400.0  # s
+
+
 def _check_dt(dt: float) -> None:
-    n = round(SAMPLE_PERIOD / dt)
-    if not (0 < dt <= SAMPLE_PERIOD and math.isclose(n * dt, SAMPLE_PERIOD, rel_tol=1e-9)):
+    n = round(STEP_GRID / dt)
+    if not (0 < dt <= STEP_GRID and math.isclose(n * dt, STEP_GRID, rel_tol=1e-9)):
         raise UserError(
-            f"--dt must divide the {SAMPLE_PERIOD} s sampling period (e.g. 0.001, 0.0005), got {dt}"
+            f"--dt must divide {STEP_GRID} s (the 10 ms control period and the 6 ms noise "
+            f"hold), e.g. 0.002, 0.001, 0.0005; got {dt}"
         )
 
 
@@ -152,7 +183,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise UserError(f"--noise must be >= 0 (0.01 is the seed's 1 %), got {args.noise}")
     if args.saturation is not None and args.saturation < 0:
         raise UserError(f"--saturation must be >= 0 V (0: none), got {args.saturation}")
-    reference = Reference.parse(args.ref) if args.ref else Reference.constant(args.r0)
+    if args.ref is not None:
+        reference = Reference.parse(args.ref, initial=args.r0)
+    else:
+        reference = Reference.constant(args.r0)
     if args.controller != "open":
         reference.check(p.beam_length)
         if not 0 < args.r_lin < p.beam_length:
@@ -163,9 +197,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     out = writable_file(args.out)
     video = writable_file(args.video) if args.video else None
     if video is not None:
-        from bbmujoco.render import parse_size
+        from bbmujoco.render import check_video_options, parse_size
 
-        parse_size(args.size)
+        check_video_options(p, args.fps, parse_size(args.size), args.camera)
     plant = _plant(args, p)
     controller = _controller(args, p)
 
@@ -187,7 +221,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         model=args.model,
         controller=args.controller,
         motor=args.motor if args.model == "mujoco" else None,
-        kinematics=args.kinematics if args.model == "ode" else "exact",
+        kinematics=args.kinematics if "ode" in (args.model, args.lin_from) else "exact",
         r_lin=args.r_lin,
         lin_from=args.lin_from if args.model == "linear" else None,
         voltage=args.voltage if args.controller == "open" else None,
@@ -244,8 +278,8 @@ def cmd_covariance(args: argparse.Namespace) -> int:
     p = load_params(args.params)
     if args.noise <= 0:
         raise UserError(f"--noise must be > 0 (0.01 is the seed's 1 %), got {args.noise}")
-    if args.runs < 2:
-        raise UserError(f"--runs must be >= 2 (for a confidence interval), got {args.runs}")
+    if args.settle < 0:
+        raise UserError(f"--settle must be >= 0 s, got {args.settle}")
     if not args.duration > args.settle:
         raise UserError(
             f"--duration must exceed the {args.settle} s settling time, got {args.duration}"
@@ -253,7 +287,9 @@ def cmd_covariance(args: argparse.Namespace) -> int:
     args.r_lin = 0.5
     d = _design(args, p)
     prediction = predict(d, p, args.noise)
-    batch = make_batch(args.model, p, min(args.wave, args.runs), nthread=args.threads)
+    batch = make_batch(
+        args.model, p, min(args.wave, args.runs), nthread=args.threads, kinematics=args.kinematics
+    )
     mc = monte_carlo(
         batch,
         d,
@@ -313,10 +349,10 @@ def _render(run: Run, out: Path, p: BallBeamParams, args: argparse.Namespace) ->
 
 def cmd_animate(args: argparse.Namespace) -> int:
     """Replay a run through the MJCF scene into an MP4."""
-    from bbmujoco.render import parse_size
+    from bbmujoco.render import check_video_options, parse_size
 
     p = load_params(args.params)
-    parse_size(args.size)
+    check_video_options(p, args.fps, parse_size(args.size), args.camera)
     out = writable_file(args.out)
     run = Run.load(args.run)
     frames = _render(run, out, p, args)
@@ -413,7 +449,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim_p.add_argument("--controller", choices=("open", "lqr", "lqg"), default="open")
     sim_p.add_argument("--ref", help="reference R, or a schedule R0,R1@T1,... (m, s)")
     sim_p.add_argument("--noise", type=finite, default=0.0, help="motor noise, fraction of 4 V")
-    sim_p.add_argument("--seed", type=int, default=0, help="seed of noise and sensor errors")
+    sim_p.add_argument("--seed", type=integer(0), default=0, help="seed of noise and sensor errors")
     sim_p.add_argument(
         "--saturation",
         type=finite,
@@ -431,7 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim_p.add_argument("--voltage", type=finite, default=0.0, help="motor voltage, V")
     sim_p.add_argument("--r0", type=finite, default=0.5, help="initial ball position, m")
-    sim_p.add_argument("--duration", type=positive, default=5.0, help="length of the run, s")
+    sim_p.add_argument("--duration", type=duration, default=5.0, help="length of the run, s")
     sim_p.add_argument("--dt", type=positive, default=0.001, help="physics/integration step, s")
     sim_p.add_argument("--out", required=True, metavar="RUN.npz", help="output run file")
     sim_p.add_argument("--video", metavar="FILE.mp4", help="also render the run to an MP4")
@@ -470,12 +506,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model(cov_p)
     _add_design(cov_p)
     cov_p.add_argument("--noise", type=finite, default=0.01, help="motor noise, fraction of 4 V")
-    cov_p.add_argument("--seed", type=int, default=0, help="seed of the runs' noise")
-    cov_p.add_argument("--runs", type=int, default=128, help="Monte Carlo runs")
-    cov_p.add_argument("--duration", type=positive, default=40.0, help="length of each run, s")
-    cov_p.add_argument("--settle", type=finite, default=5.0, help="discarded start, s")
-    cov_p.add_argument("--wave", type=int, default=64, help="runs stepped together")
-    cov_p.add_argument("--threads", type=int, default=0, help="threads (0: all cores)")
+    cov_p.add_argument("--seed", type=integer(0), default=0, help="seed of the runs' noise")
+    cov_p.add_argument("--runs", type=integer(2), default=128, help="Monte Carlo runs")
+    cov_p.add_argument("--duration", type=duration, default=40.0, help="length of each run, s")
+    cov_p.add_argument("--settle", type=finite, default=5.0, help="discarded start, s (>= 0)")
+    cov_p.add_argument("--wave", type=integer(1), default=64, help="runs stepped together")
+    cov_p.add_argument("--threads", type=integer(0), default=0, help="threads (0: all cores)")
     cov_p.add_argument("--json", action="store_true", help="print JSON")
     cov_p.set_defaults(func=cmd_covariance)
 

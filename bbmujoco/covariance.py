@@ -4,8 +4,9 @@ The loop is the seed's state-feedback regulator at the trimmed mid-beam point, d
 band-limited white motor noise. The prediction is the continuous Lyapunov solution (the
 seed's) and its exact equivalent for the loop that runs (100 Hz zero-order hold, noise held
 6 ms). The Monte Carlo runs many seeded copies in lock step (:mod:`bbmujoco.batch`); each
-run's second moment about the operating point over the stationary part is one sample, and
-the runs, being independent, give the confidence interval of every entry.
+run's second moment about the operating point over the stationary part, less the pooled mean
+offset's outer product, is one sample, and the runs, being independent, give the confidence
+interval of every entry.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from numpy.typing import NDArray
 from bbmujoco.batch import BatchPlant
 from bbmujoco.design import Design
 from bbmujoco.params import BallBeamParams
-from bbmujoco.sensors import NOISE_HOLD, motor_noise_intensity
+from bbmujoco.sensors import CONTROL_PERIOD, NOISE_HOLD, motor_noise_intensity
 from bbmujoco.sim import hold_chunks, noise_samples
 from controllers import lyapunov_covariance, sampled_covariance
 
@@ -37,7 +38,9 @@ class Prediction:
     K: NDArray[np.float64]
 
 
-def predict(d: Design, p: BallBeamParams, noise: float, period: float = 0.01) -> Prediction:
+def predict(
+    d: Design, p: BallBeamParams, noise: float, period: float = CONTROL_PERIOD
+) -> Prediction:
     """Lyapunov covariances of the design's loop for motor noise ``noise`` (fraction of 4 V).
 
     ``sampled`` is the covariance at the control instants of the ``period`` zero-order-hold
@@ -58,7 +61,10 @@ class MonteCarlo:
     Attributes
     ----------
     covariance, ci : ndarray (4, 4)
-        Mean over runs of each run's second moment of x - x0, and the 95 % half-widths.
+        Covariance of the state about its mean over the stationary parts of all runs, and
+        the 95 % half-widths from the spread between runs.
+    offset : ndarray (4,)
+        Mean of x - x0 (the nonlinear loop's bias from the operating point).
     runs : int
         Completed runs.
     duration, settle : float
@@ -71,6 +77,7 @@ class MonteCarlo:
 
     covariance: NDArray[np.float64]
     ci: NDArray[np.float64]
+    offset: NDArray[np.float64]
     runs: int
     duration: float
     settle: float
@@ -88,7 +95,7 @@ def monte_carlo(
     duration: float,
     settle: float = 5.0,
     saturation: float | None = None,
-    period: float = 0.01,
+    period: float = CONTROL_PERIOD,
     progress: Callable[[float], None] | None = None,
 ) -> MonteCarlo:
     """Run ``runs`` seeded closed loops in waves of ``batch.nsim`` and gather statistics.
@@ -109,6 +116,7 @@ def monte_carlo(
     children = np.random.default_rng(seed).spawn(runs)
     n_noise = n * n_sub // n_hold + 2
     moments: list[NDArray[np.float64]] = []
+    means: list[NDArray[np.float64]] = []
     u_stats = np.zeros(4)  # sum u, sum u^2, saturated count, count (finished waves)
     done = 0
     try:
@@ -119,6 +127,7 @@ def monte_carlo(
                 w[i] = noise_samples(p, noise, n_noise, children[done + i])
             batch.reset(x0, u0)
             second = np.zeros((batch.nsim, 4, 4))
+            first_moment = np.zeros((batch.nsim, 4))
             wave_u = np.zeros(4)
             for k in range(n):
                 x = batch.states()
@@ -126,6 +135,7 @@ def monte_carlo(
                 if k >= first:
                     dx = x - x0
                     second += dx[:, :, None] * dx[:, None, :]
+                    first_moment += dx
                     uw = u[:wave]
                     wave_u += (uw.sum(), uw @ uw, np.count_nonzero(np.abs(uw) >= limit), wave)
                 for i, steps in hold_chunks(k, n_sub, n_hold):
@@ -133,13 +143,18 @@ def monte_carlo(
                 if progress is not None:
                     progress((done + wave * (k + 1) / n) / runs)
             moments.extend(second[:wave] / (n - first))
+            means.extend(first_moment[:wave] / (n - first))
             u_stats += wave_u
             done += wave
     except KeyboardInterrupt:
         sys.stderr.write(f"\ninterrupted: statistics over the {len(moments)} finished runs\n")
         if not moments:
             raise
-    samples = np.array(moments)
+    # each run's second moment about x0 less the outer product of the pooled mean offset:
+    # the covariance about the mean (the nonlinear loop's small bias removed), and the runs'
+    # spread for the interval
+    offset = np.array(means).mean(axis=0)
+    samples = np.array(moments) - np.outer(offset, offset)
     mean = samples.mean(axis=0)
     if len(samples) > 1:
         ci = Z_95 * samples.std(axis=0, ddof=1) / math.sqrt(len(samples))
@@ -150,6 +165,7 @@ def monte_carlo(
     return MonteCarlo(
         covariance=mean,
         ci=ci,
+        offset=offset,
         runs=len(samples),
         duration=duration,
         settle=settle,

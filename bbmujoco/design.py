@@ -107,7 +107,7 @@ def design(
     """
     if gain not in GAINS:
         raise ValueError(f"gain must be one of {', '.join(GAINS)}, got {gain!r}")
-    sensors = sensors or SensorConfig()
+    sensors = sensors or SensorConfig.for_params(plant.params)
     lin = linearize(plant, r)
     lqr_c = design_lqr(lin.A, lin.B, q, rho)
     lqr = (

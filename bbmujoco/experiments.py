@@ -7,6 +7,7 @@ command line all read these definitions.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -74,8 +75,11 @@ def _e1(p: BallBeamParams, model: str, quick: bool) -> Outcome:
         values[f"tau_ms_{inertia}"] = 1e3 * step.time_constant
         zeros = np.zeros_like(step.t)
         run = Run(t=step.t, x=np.column_stack([zeros, step.speed, zeros, zeros]), u=zeros + 4.0)
-        run.meta["note"] = "the motor alone: x[:, 1] is the gear speed, rad/s"
+        run.meta.update(
+            note="the motor alone: x[:, 1] is the gear speed, rad/s", gear_ratio=q.gear_ratio
+        )
         runs[f"step_{inertia}"] = run
+    values["tau_ms_rotor"] = 1e3 * motor_test_rig.rotor_time_constant(p)
     return Outcome(values, runs)
 
 
@@ -123,18 +127,36 @@ def _e3(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 
 def _e4(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     lin, linear = _linear_about(p, model)
-    duration = 6.0 if quick else 20.0
-    nonlinear = simulate(make_plant(model, p), constant(lin.u0), lin.x0, duration)
-    lin_run = simulate(linear, constant(lin.u0), lin.x0, duration)
-    seed_offset = simulate(
-        make_plant(model, p), constant(SEED_OFFSET_V), lin.x0, 22.0 if not quick else 6.0
-    )
+    duration = 6.0 if quick else 22.0
+    own = simulate(make_plant(model, p), constant(lin.u0), lin.x0, duration)
+    seed_offset = simulate(make_plant(model, p), constant(SEED_OFFSET_V), lin.x0, duration)
+    # the seed's linmod took its linearization at the offset voltage itself, so its linear
+    # model sits still there (Fig. 11); about the true trim the linear model drifts too
+    seed_linmod = LinearPlant(p, lin.A, lin.B, lin.x0, SEED_OFFSET_V)
+    seed_linear = simulate(seed_linmod, constant(SEED_OFFSET_V), lin.x0, duration)
+    trim_linear = simulate(linear, constant(SEED_OFFSET_V), lin.x0, duration)
+    above = simulate(make_plant(model, p), constant(FIG9_OFFSET_V), lin.x0, duration)
+    on = own.t < own.t_ball_off if math.isfinite(own.t_ball_off) else np.ones(own.t.size, bool)
     values = {
-        "r_drift_own_trim": float(np.abs(nonlinear.x[:, 2] - 0.5).max()),
-        "r_linear_max": float(np.abs(lin_run.x[:, 2] - 0.5).max()),
+        "r_drift_own_trim": float(np.abs(own.x[on, 2] - lin.r).max()),
+        "t_ball_off_own_trim": own.t_ball_off,
         "t_ball_off_seed_offset": seed_offset.t_ball_off,
+        "r_linear_seed_offset": float(np.abs(seed_linear.x[:, 2] - lin.r).max()),
+        "t_linear_trim_leaves": trim_linear.t_ball_off,
+        "t_ball_off_0688": above.t_ball_off,
+        "r_off_0688": float(np.interp(above.t_ball_off, above.t, above.x[:, 2]))
+        if math.isfinite(above.t_ball_off)
+        else math.nan,
+        "theta_max_0688": float(above.x[:, 0].max()),
     }
-    return Outcome(values, {"own_trim": nonlinear, "linear": lin_run, "seed_offset": seed_offset})
+    runs = {
+        "own_trim": own,
+        "seed_offset": seed_offset,
+        "linear": seed_linear,
+        "linear_about_trim": trim_linear,
+        "v0688": above,
+    }
+    return Outcome(values, runs)
 
 
 def _e5(p: BallBeamParams, model: str, quick: bool) -> Outcome:
@@ -260,6 +282,7 @@ def _e10(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     return Outcome(values, runs)
 
 
+@functools.lru_cache(maxsize=4)
 def _lqg_runs(p: BallBeamParams, model: str, quick: bool) -> tuple[Run, Run]:
     """E13/E14: LQG and state feedback, step 0.5 -> 0.8, 1 % motor noise, the same seed."""
     plant = make_plant(model, p)
@@ -370,6 +393,8 @@ E9_RHOS = (1.0, 0.1, 0.01)
 
 #: The seed's rounded trim voltage (its bbsetup.m ``Uoffset``): E4 runs at it as the seed did.
 SEED_OFFSET_V = 0.68772
+#: The offset of the seed's Fig. 9, a little above the trim.
+FIG9_OFFSET_V = 0.688
 
 EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment(
@@ -378,12 +403,20 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         seed_figure="4",
         description=(
             "The motor alone (linkage removed) on a 4 V step: no-load speed and the time to "
-            "63 % of it, with the seed's motor-inertia formula and with the physical one."
+            "63 % of it, with the seed's motor-inertia formula and with the physical one. The "
+            "seed's 20 ms is the rotor's own time constant (the datasheet's 21 ms, motor side, "
+            "no gearbox); the geared motor's, JM / kb, is far shorter with the seed's JM formula "
+            "and longer with the physical G² reflection."
         ),
         quantities=(
             Quantity("no_load_rpm_seed", "no-load speed, rpm", "11800 (datasheet 11500)"),
-            Quantity("tau_ms_seed", "time constant (seed JM), ms", "about 20 (datasheet 21)"),
-            Quantity("tau_ms_physical", "time constant (physical JM), ms", "—"),
+            Quantity("tau_ms_seed", "time constant, seed JM (JM / kb), ms", "—"),
+            Quantity("tau_ms_physical", "time constant, physical JM (JM / kb), ms", "—"),
+            Quantity(
+                "tau_ms_rotor",
+                "rotor alone, J_rotor RM / (k_M0 k_E0), ms",
+                "about 20 (datasheet 21)",
+            ),
         ),
         measure=_e1,
         figures=fig.motor,
@@ -428,17 +461,38 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         title="Open loop at the trim voltage; linear against nonlinear",
         seed_figure="9, 11",
         description=(
-            "At the model's own trim the ball drifts only slowly; the linear model stays at "
-            "rest. At the seed's rounded offset 0.68772 V the ball drifts to the free end and "
-            "leaves (Fig. 11)."
+            "At the model's own trim the ball drifts only slowly (the loop is unstable); at the "
+            "seed's rounded offset 0.68772 V it drifts to the free end and leaves (Fig. 11), "
+            "while the linear model at the same voltage barely moves; at 0.688 V (Fig. 9) it "
+            "drifts the other way and leaves, and the unloaded gear passes top dead centre."
         ),
         quantities=(
-            Quantity("r_drift_own_trim", "largest ball drift at the own trim, m", "—"),
-            Quantity("r_linear_max", "largest ball drift, linear model, m", "0 (stays)"),
-            Quantity("t_ball_off_seed_offset", "ball leaves at 0.68772 V at, s", "about 17"),
+            Quantity("r_drift_own_trim", "own trim: largest ball drift on the beam, m", "—"),
+            Quantity("t_ball_off_own_trim", "own trim: ball leaves at, s", "— (unstable)"),
+            Quantity(
+                "t_ball_off_seed_offset", "0.68772 V: ball leaves the free end at, s", "about 17"
+            ),
+            Quantity(
+                "r_linear_seed_offset",
+                "0.68772 V: linear model about 0.68772 V (linmod's), largest drift, m",
+                "0 (stays)",
+            ),
+            Quantity(
+                "t_linear_trim_leaves",
+                "0.68772 V: linear model about the true trim, r leaves [0, L] at, s",
+                "—",
+            ),
+            Quantity("t_ball_off_0688", "0.688 V: ball leaves at, s", "leaves (Fig. 9)"),
+            Quantity("r_off_0688", "0.688 V: at r, m (0: the pivot end)", "the other way"),
+            Quantity(
+                "theta_max_0688",
+                "0.688 V: largest θ, rad (π/2: top dead centre)",
+                "passes top dead centre",
+            ),
         ),
         measure=_e4,
         figures=fig.compare_models("seed_offset", "open loop at 0.68772 V", with_linear="linear"),
+        video="v0688",
     ),
     Experiment(
         id="E5",

@@ -51,7 +51,8 @@ def motor(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
         for model, outcome in outcomes.items():
             run = outcome.runs[f"step_{inertia}"]
             style = "-" if model == "mujoco" else "--"
-            ax.plot(1e3 * run.t, run.x[:, 1] * 53 * 60 / (2 * np.pi), style, label=LABEL[model])
+            rpm = run.x[:, 1] * run.meta["gear_ratio"] * 60 / (2 * np.pi)
+            ax.plot(1e3 * run.t, rpm, style, label=LABEL[model])
         ax.set_xlabel("t (ms)")
         ax.set_ylabel("motor speed (rpm)")
         ax.set_title(f"{inertia} motor inertia")

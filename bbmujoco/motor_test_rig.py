@@ -48,6 +48,16 @@ def closed_form_time_constant(p: BallBeamParams) -> float:
     return p.motor_inertia / p.kb
 
 
+def rotor_time_constant(p: BallBeamParams) -> float:
+    """The datasheet's mechanical time constant: rotor alone, J_rotor RM / (k_M0 k_E0), s.
+
+    Motor side, no gearbox and no efficiency; the seed's "about 20 ms" (datasheet 21 ms) is
+    this one, not the geared motor's JM / kb.
+    """
+    ke_motor = p.ke / p.gear_ratio
+    return p.rotor_inertia * p.winding_resistance / (p.motor_torque_constant * ke_motor)
+
+
 def motor_only_model(p: BallBeamParams, motor: str, timestep: float) -> mujoco.MjModel:
     """The machine with the linkage removed: a massless gear arm on the motor's armature."""
     spec = build_spec(p, motor=motor, timestep=timestep)

@@ -18,6 +18,7 @@ from bbmujoco import analytic
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import AnalyticPlant, MujocoPlant, Plant
+from controllers import C_MEASURED
 
 
 @dataclass(frozen=True)
@@ -124,10 +125,6 @@ class Linearization:
         return ev[np.lexsort((ev.imag, -ev.real))]
 
 
-#: Output matrix of the ideal sensors: the encoder reads theta, the ultrasonic sensor r.
-SENSOR_C = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
-
-
 def finite_difference_jacobian(
     plant: Plant, x0: ArrayLike, u0: float, eps: float = 1e-6
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -177,7 +174,7 @@ def linearize(plant: Plant, r: float, eps: float = 1e-6) -> Linearization:
         C = output_matrix(plant, op.x0, op.u0, eps)
     elif isinstance(plant, AnalyticPlant):
         A, B = analytic.jacobian(plant.params, op.x0, op.u0, plant.kinematics)
-        C = SENSOR_C.copy()
+        C = C_MEASURED.copy()  # the ideal sensors: the encoder reads theta, the ultrasonic r
     else:
         raise TypeError(f"cannot linearize plant {type(plant).__name__}")
     return Linearization(r=r, u0=op.u0, x0=op.x0, A=A, B=B, C=C)

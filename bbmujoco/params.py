@@ -52,6 +52,9 @@ class BallBeamParams:
         Gearbox torque efficiency eta, 0 < eta <= 1.
     rated_voltage : float
         Rated motor voltage, V: the controllers' limit.
+    encoder_counts : int
+        Encoder counts per gear turn (the seed's 512, SPEC 4.6: a quantum of 2 pi / 512 at
+        the gear, though a motor-side encoder behind the gearbox would be G times finer).
     """
 
     g: float = 9.81
@@ -76,6 +79,7 @@ class BallBeamParams:
     winding_resistance: float = 0.883
     gearbox_efficiency: float = 0.60
     rated_voltage: float = 4.0
+    encoder_counts: int = 512
 
     def __post_init__(self) -> None:
         validate(self)
@@ -157,10 +161,18 @@ def validate(p: BallBeamParams) -> None:
     gearbox inertia non-negative, 0 < eta <= 1, and the four-bar must close over the
     whole gear turn with the ball's beam above the gear.
     """
-    for name in _POSITIVE:
+    for name in field_names():
         value = getattr(p, name)
+        if name == "motor_inertia_model":
+            continue
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise UserError(f"parameter {name} must be a number, got {value!r}")
+    if not (isinstance(p.encoder_counts, int) and p.encoder_counts >= 1):
+        raise UserError(
+            f"parameter encoder_counts must be an integer >= 1, got {p.encoder_counts!r}"
+        )
+    for name in _POSITIVE:
+        value = getattr(p, name)
         if not math.isfinite(value) or value <= 0:
             raise UserError(f"parameter {name} must be a finite number > 0, got {value!r}")
     if not (math.isfinite(p.gearbox_inertia) and p.gearbox_inertia >= 0):
@@ -233,8 +245,15 @@ def load_params(path: str | Path | None = None, **overrides: Any) -> BallBeamPar
             raise UserError(f"parameter file {str(path)!r} does not exist") from None
         except (OSError, tomllib.TOMLDecodeError) as exc:
             raise UserError(f"parameter file {str(path)!r} cannot be read: {exc}") from None
-        table = data.get("params", data) if isinstance(data.get("params"), dict) else data
-        values.update(table)
+        if isinstance(data.get("params"), dict):
+            others = sorted(set(data) - {"params"})
+            if others:
+                raise UserError(
+                    f"parameter file {str(path)!r} has {others[0]!r} beside its [params] table; "
+                    "put every parameter in [params] or all at the top level"
+                )
+            data = data["params"]
+        values.update(data)
     values.update(overrides)
     unknown = sorted(set(values) - set(field_names()))
     if unknown:

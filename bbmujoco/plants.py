@@ -144,13 +144,7 @@ class AnalyticPlant:
 
     def advance(self, voltage: float, nsteps: int) -> None:
         """Integrate ``nsteps`` RK4 steps at constant ``voltage``."""
-        h, x = self.timestep, self._x
-        for _ in range(nsteps):
-            k1 = self._f(x, voltage)
-            k2 = self._f(x + 0.5 * h * k1, voltage)
-            k3 = self._f(x + 0.5 * h * k2, voltage)
-            k4 = self._f(x + h * k3, voltage)
-            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        x = analytic.rk4(lambda s: self._f(s, voltage), self._x, self.timestep, nsteps)
         if not np.all(np.isfinite(x)):
             raise SimulationDiverged(f"the analytic model diverged at t={self.time:.3f} s")
         self._x = x

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,6 +20,7 @@ from numpy.typing import NDArray
 
 from bbmujoco import kinematics as kin
 from bbmujoco.errors import EGL_HINT, UserError
+from bbmujoco.files import atomic_file
 from bbmujoco.model import BEAM_HALF_THICKNESS, load_model
 from bbmujoco.params import BallBeamParams
 from bbmujoco.run import Run
@@ -42,6 +42,24 @@ def parse_size(text: str) -> tuple[int, int]:
     return width, height
 
 
+def _check_scene(m: mujoco.MjModel, width: int, height: int, camera: str) -> None:
+    cameras = [m.camera(i).name for i in range(m.ncam)]
+    if camera not in cameras:
+        raise UserError(f"unknown camera {camera!r}; the scene has {', '.join(cameras)}")
+    if width > m.vis.global_.offwidth or height > m.vis.global_.offheight:
+        raise UserError(
+            f"frame size {width}x{height} exceeds the offscreen buffer "
+            f"{m.vis.global_.offwidth}x{m.vis.global_.offheight}"
+        )
+
+
+def check_video_options(p: BallBeamParams, fps: float, size: tuple[int, int], camera: str) -> None:
+    """Refuse bad video options before any work (no OpenGL needed): fps, size, camera."""
+    if not (math.isfinite(fps) and 1 <= fps <= 240):
+        raise UserError(f"--fps must be in [1, 240], got {fps}")
+    _check_scene(load_model(p, scene=True, motor="native"), *size, camera)
+
+
 class Replayer:
     """Renders frames of the machine in ``mjcf/scene.xml`` at given states.
 
@@ -61,14 +79,7 @@ class Replayer:
         self.p = p
         self.model = load_model(p, scene=True, motor="native")
         m = self.model
-        cameras = [m.camera(i).name for i in range(m.ncam)]
-        if camera not in cameras:
-            raise UserError(f"unknown camera {camera!r}; the scene has {', '.join(cameras)}")
-        if width > m.vis.global_.offwidth or height > m.vis.global_.offheight:
-            raise UserError(
-                f"frame size {width}x{height} exceeds the offscreen buffer "
-                f"{m.vis.global_.offwidth}x{m.vis.global_.offheight}"
-            )
+        _check_scene(m, width, height, camera)
         m.vis.quality.offsamples = 0
         self.data = mujoco.MjData(m)
         self.map = StateMap(m, p)
@@ -206,8 +217,7 @@ def animate(
     """Render ``run`` to an H.264 yuv420p MP4 at ``out`` (written atomically); return frames."""
     import imageio.v2 as imageio
 
-    if not (math.isfinite(fps) and 1 <= fps <= 240):
-        raise UserError(f"--fps must be in [1, 240], got {fps}")
+    check_video_options(p, fps, size, camera)
     out = Path(out)
     width, height = size
     times = frame_times(run, fps)
@@ -216,9 +226,7 @@ def animate(
     volts = np.interp(times, run.t, run.u)
     with Replayer(p, width, height, camera) as rep:
         balls = rep.ball_positions(run, times)
-        fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".mp4")
-        os.close(fd)
-        try:
+        with atomic_file(out) as tmp:
             writer = imageio.get_writer(
                 tmp,
                 format="FFMPEG",
@@ -239,8 +247,4 @@ def animate(
                     writer.append_data(rep.render(float(x[k, 0]), balls[k], ref, text))
                     if progress is not None:
                         progress((k + 1) / len(times))
-            os.replace(tmp, out)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
     return len(times)

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 import sys
-import tempfile
 from pathlib import Path
 
 from bbmujoco.errors import UserError
 from bbmujoco.experiments import EXPERIMENTS, Experiment, Outcome
+from bbmujoco.files import atomic_folder
 from bbmujoco.params import BallBeamParams
 
 MODELS = ("ode", "mujoco")
@@ -83,6 +82,14 @@ def _check_output(out: Path) -> Path:
         raise UserError(f"output folder {str(out)!r} cannot be created in {str(parent)!r}")
     if out.exists() and not out.is_dir():
         raise UserError(f"output path {str(out)!r} exists and is not a folder")
+    here = Path.cwd().resolve()
+    if out.resolve() in (here, *here.parents):
+        raise UserError(f"output folder {str(out)!r} is the working folder or above it")
+    if out.is_dir() and any(out.iterdir()) and not (out / "report.md").is_file():
+        raise UserError(
+            f"output folder {str(out)!r} holds files and no earlier report.md; "
+            "give a new folder or an earlier study's, which is replaced"
+        )
     return parent
 
 
@@ -92,16 +99,16 @@ def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, di
     Every experiment runs on both models; each writes its figures, and those where motion
     matters a video of the MuJoCo run. The study is built in a temporary folder beside
     ``out`` and moved into place at the end, so an interrupted or failed study leaves no
-    half-written report. Rendering is checked first: without OpenGL it stops at once.
+    half-written report; an earlier study in ``out`` is replaced, other content refused.
+    Rendering is checked first: without OpenGL it stops at once.
     """
     from bbmujoco.render import Replayer, animate
 
-    parent = _check_output(out)
+    _check_output(out)
     with Replayer(p, 64, 64):
         pass  # fail early, before minutes of simulation, if there is no usable OpenGL
     fps, size = VIDEO[quick]
-    work = Path(tempfile.mkdtemp(dir=parent, prefix=f".{out.name}."))
-    try:
+    with atomic_folder(out) as work:
         for sub in ("data", "figures", "videos"):
             (work / sub).mkdir()
         results: dict[str, dict[str, Outcome]] = {}
@@ -138,12 +145,6 @@ def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, di
         for exp in EXPERIMENTS:
             lines += _section(exp, results[exp.id], figures[exp.id], videos.get(exp.id))
         (work / "report.md").write_text("\n".join(lines))
-        if out.exists():
-            shutil.rmtree(out)
-        os.replace(work, out)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
     print(summary_table(results))
     print(f"report: {out / 'report.md'}")
     return results

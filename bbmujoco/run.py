@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bbmujoco.errors import UserError
+from bbmujoco.files import atomic_file
 
 
 @dataclass
@@ -48,35 +47,56 @@ class Run:
         arrays = {"t": self.t, "x": self.x, "u": self.u, "t_ball_off": np.float64(self.t_ball_off)}
         arrays.update(self.extra)
         arrays["meta"] = np.array(json.dumps(self.meta, sort_keys=True))
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez(f, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_file(path) as tmp, open(tmp, "wb") as f:
+            np.savez(f, **arrays)
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> Run:
         """Read a run written by :meth:`save`; raise :class:`UserError` if it is not one."""
+        name = repr(str(path))
         try:
-            with np.load(path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
+            loaded = np.load(path, allow_pickle=False)
         except FileNotFoundError:
-            raise UserError(f"run file {str(path)!r} does not exist") from None
-        except (OSError, ValueError) as exc:
-            raise UserError(f"run file {str(path)!r} is not a readable .npz: {exc}") from None
+            raise UserError(f"run file {name} does not exist") from None
+        except Exception as exc:  # noqa: BLE001 - whatever numpy says, it is not a run
+            raise UserError(f"run file {name} is not a readable .npz: {exc}") from None
+        if not hasattr(loaded, "files"):
+            raise UserError(f"run file {name} is a single array, not a .npz run")
+        with loaded as z:
+            try:
+                data = {k: z[k] for k in z.files}
+            except Exception as exc:  # noqa: BLE001
+                raise UserError(f"run file {name} is not a readable .npz: {exc}") from None
         missing = [k for k in ("t", "x", "u") if k not in data]
         if missing:
-            raise UserError(f"run file {str(path)!r} lacks {missing[0]!r}; it needs t, x and u")
+            raise UserError(f"run file {name} lacks {missing[0]!r}; it needs t, x and u")
         t, x, u = data.pop("t"), data.pop("x"), data.pop("u")
         if t.ndim != 1 or x.shape != (t.size, 4) or u.shape != t.shape or t.size < 2:
             raise UserError(
-                f"run file {str(path)!r} has t {t.shape}, x {x.shape}, u {u.shape}; "
+                f"run file {name} has t {t.shape}, x {x.shape}, u {u.shape}; "
                 "need t (N,), x (N, 4), u (N,) with N >= 2"
             )
-        t_off = float(data.pop("t_ball_off", np.nan))
-        meta = json.loads(str(data.pop("meta"))) if "meta" in data else {}
-        return cls(t=t, x=x, u=u, t_ball_off=t_off, extra=data, meta=meta)
+        for key, arr in (("t", t), ("x", x), ("u", u)):
+            if not np.issubdtype(arr.dtype, np.number) or not np.all(np.isfinite(arr)):
+                raise UserError(f"run file {name}: {key} must hold finite numbers")
+        if not np.all(np.diff(t) > 0):
+            raise UserError(f"run file {name}: t must increase strictly")
+        t_off = data.pop("t_ball_off", np.array(np.nan))
+        if t_off.size != 1 or not np.issubdtype(t_off.dtype, np.number):
+            raise UserError(f"run file {name}: t_ball_off must be one number")
+        try:
+            meta = json.loads(str(data.pop("meta"))) if "meta" in data else {}
+        except json.JSONDecodeError:
+            raise UserError(f"run file {name}: meta is not JSON") from None
+        for key, arr in data.items():
+            if arr.ndim == 0 or arr.shape[0] != t.size or not np.issubdtype(arr.dtype, np.number):
+                raise UserError(f"run file {name}: {key} must be numbers with one row per sample")
+        return cls(
+            t=t.astype(float),
+            x=x.astype(float),
+            u=u.astype(float),
+            t_ball_off=float(t_off.reshape(())),
+            extra=data,
+            meta=meta,
+        )

@@ -23,6 +23,9 @@ from numpy.typing import NDArray
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
 
+#: The control period and the encoder's sampling period, s (100 Hz).
+CONTROL_PERIOD = 0.01
+
 
 @dataclass(frozen=True)
 class SensorConfig:
@@ -45,11 +48,16 @@ class SensorConfig:
     """
 
     encoder_quantum: float = 2.0 * math.pi / 512.0
-    control_period: float = 0.01
+    control_period: float = CONTROL_PERIOD
     ultrasonic_period: float = 0.1
     ultrasonic_delay: float = 0.11
     ultrasonic_resolution: float = 0.36e-3
     ultrasonic_error_fraction: float = 0.01
+
+    @classmethod
+    def for_params(cls, p: BallBeamParams) -> SensorConfig:
+        """The seed's sensors with the encoder resolution of ``p`` (its ``encoder_counts``)."""
+        return cls(encoder_quantum=2.0 * math.pi / p.encoder_counts)
 
     def steps(self, period: float) -> int:
         """Whole control periods in ``period``."""

@@ -16,14 +16,21 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bbmujoco.analytic import on_beam
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import MujocoPlant, Plant, steps_per
 from bbmujoco.run import Run
-from bbmujoco.sensors import NOISE_HOLD, SensorConfig, SensorModel, motor_noise_intensity
+from bbmujoco.sensors import (
+    CONTROL_PERIOD,
+    NOISE_HOLD,
+    SensorConfig,
+    SensorModel,
+    motor_noise_intensity,
+)
 from controllers import Controller, Observation
 
-SAMPLE_PERIOD = 0.01  # s: the control period and the 100 Hz sampling of runs
+SAMPLE_PERIOD = CONTROL_PERIOD  # s: runs are sampled at every control period (100 Hz)
 
 
 class ConstantVoltage(Controller):
@@ -58,23 +65,32 @@ class Reference:
         return cls((0.0,), (float(r),))
 
     @classmethod
-    def parse(cls, text: str) -> Reference:
-        """Parse ``"0.8"`` or a schedule ``"0.5,0.8@2,0.3@6"`` (value@time, the first at 0)."""
-        times, values = [], []
+    def parse(cls, text: str, initial: float) -> Reference:
+        """Parse ``"0.8"`` or a schedule ``"0.5,0.8@2,0.3@6"`` (R@T: R metres from T seconds).
+
+        An item without ``@T`` holds from t = 0 and may only come first; before the first
+        item's time the reference is ``initial`` (the ball's starting position).
+        """
+        times: list[float] = []
+        values: list[float] = []
         for i, item in enumerate(text.split(",")):
-            value, _, at = item.strip().partition("@")
+            value, sep, at = item.strip().partition("@")
             try:
                 r = float(value)
-                t = float(at) if at else 0.0
+                t = float(at) if sep else 0.0
             except ValueError:
-                raise UserError(f"--ref item {item!r} is not R or R@T (metres, seconds)") from None
-            if i == 0 and t != 0.0:
+                raise UserError(
+                    f"--ref item {item.strip()!r} is not R or R@T (metres, seconds)"
+                ) from None
+            if not (math.isfinite(r) and math.isfinite(t)) or t < 0:
+                raise UserError(f"--ref item {item.strip()!r} needs a finite R and T >= 0")
+            if i > 0 and (not sep or t <= times[-1]):
+                raise UserError(
+                    f"--ref item {item.strip()!r}: after the first, items are R@T with increasing T"
+                )
+            if i == 0 and t > 0:
                 times.append(0.0)
-                values.append(r)
-            if times and t <= times[-1] and i > 0:
-                raise UserError(f"--ref times must increase, got {t} after {times[-1]}")
-            if not (math.isfinite(r) and math.isfinite(t)):
-                raise UserError(f"--ref item {item!r} must be finite")
+                values.append(float(initial))
             times.append(t)
             values.append(r)
         return cls(tuple(times), tuple(values))
@@ -162,12 +178,12 @@ def simulate(
         readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for an
         observer, ``x_hat``. MuJoCo runs record ``meta["max_loop_gap"]``.
     """
-    sensors = sensors or SensorConfig()
+    sensors = sensors or SensorConfig.for_params(plant.params)
     x0 = np.asarray(x0, dtype=float)
     reference = reference or Reference.constant(float(x0[2]))
     period = sensors.control_period
     n_sub = steps_per(period, plant.timestep)
-    n_hold = steps_per(NOISE_HOLD, plant.timestep)
+    n_hold = steps_per(NOISE_HOLD, plant.timestep) if noise > 0 else n_sub
     n = int(math.floor(duration / period + 1e-9)) + 1
     noise_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
     w = noise_samples(plant.params, noise, n * n_sub // n_hold + 2, noise_rng)
@@ -178,7 +194,6 @@ def simulate(
     x = np.empty((n, 4))
     u = np.empty(n)
     r_ref = reference.at(t)
-    beam_length = plant.params.beam_length
     y = np.full((n, 2), np.nan)
     w_log = np.zeros(n)
     has_estimate = hasattr(controller, "x_hat")
@@ -191,7 +206,6 @@ def simulate(
     samples_per_cycle = cycle * n_sub // n_hold
     chunks = [hold_chunks(k, n_sub, n_hold) for k in range(cycle)]
     plant.reset(x0)
-    controller.reset(x0)
     u_prev = 0.0
     for k in range(n):
         x[k] = plant.state()
@@ -199,6 +213,9 @@ def simulate(
         r_reading = sensor.ultrasonic(k, x[:, 2])
         if r_reading is not None:
             y[k, 1] = r_reading
+        if k == 0:
+            # what a rig knows at start: its first readings, and that it starts at rest
+            controller.reset(np.array([y[0, 0], 0.0, r_reading, 0.0]))
         obs = Observation(state=x[k], theta=float(y[k, 0]), r=r_reading)
         u[k] = min(max(controller.command(obs, r_ref[k], u_prev), -limit), limit)
         u_prev = u[k]
@@ -208,7 +225,7 @@ def simulate(
             x_hat[k] = controller.x_hat
         if measure_gap:
             gap = max(gap, plant.loop_gap())
-        if math.isnan(t_off) and not 0.0 <= x[k, 2] <= beam_length:
+        if math.isnan(t_off) and not on_beam(plant.params, float(x[k, 2])):
             t_off = float(t[k])
             if on_ball_off is not None:
                 on_ball_off(t_off)

@@ -519,12 +519,3 @@ class MultiRateKalman:
             gain, self._P = _correct(self._P, H, m.variances[rows])
         self._z = self._z + gain @ (y - H @ self._z)
         return self.x_hat
-        y = np.array([readings[row] for row in rows]) - self._x_lin[[I_THETA, I_R]][rows]
-        if self._fixed:
-            last = m.r_period_steps - 1
-            self._phase = 0 if readings[1] is not None else min(self._phase + 1, last)
-            gain = self._steady.gains[self._phase][:, rows]
-        else:
-            gain, self._P = _correct(self._P, m.H[rows], m.variances[rows])
-        self._z = self._z + gain @ (y - m.H[rows] @ self._z)
-        return self.x_hat

@@ -32,7 +32,6 @@ class StateFeedback(Controller):
 
     def __init__(self, K: ArrayLike, u0: float) -> None:
         self._K = finite_array(K, "K", (N_STATES,))
-        self._K_r = float(self._K[I_R])
         self._u0 = finite_scalar(u0, "u0")
 
     @property
@@ -47,8 +46,9 @@ class StateFeedback(Controller):
 
     def voltage(self, x: ArrayLike, r_ref: float) -> float:
         """Return ``u0 - K (x - [0, 0, r_ref, 0])``, V, for the absolute state ``x`` (SI)."""
-        r_ref = finite_scalar(r_ref, "r_ref")
-        return self._u0 - float(self._K @ state_vector(x, "x")) + self._K_r * r_ref
+        dx = state_vector(x, "x")  # a copy
+        dx[I_R] -= finite_scalar(r_ref, "r_ref")
+        return self._u0 - float(self._K @ dx)
 
     def reset(self, x0: ArrayLike) -> None:
         """Do nothing: the law has no internal state."""

@@ -80,8 +80,8 @@ def test_python_dash_m_and_ball_off_message(tmp_path):
         (["--voltage", "inf"], "--voltage: must be finite"),
         (["--r0", "1.5"], "--r0 must be in [0, 1.0] m"),
         (["--r0", "-0.1"], "--r0 must be in [0, 1.0] m"),
-        (["--duration", "-1"], "--duration: must be > 0"),
-        (["--dt", "0.003"], "--dt must divide the 0.01 s sampling period"),
+        (["--duration", "-1"], "--duration: must be in [0.01, 86400] s"),
+        (["--dt", "0.003"], "--dt must divide 0.002 s"),
         (["--model", "foo"], "invalid choice: 'foo'"),
         (["--params", "PARAMS_NEG"], "parameter ball_mass must be a finite number > 0, got -0.1"),
         (["--params", "PARAMS_UNKNOWN"], "unknown parameter 'beam_colour'"),
@@ -231,3 +231,89 @@ def test_bad_closed_loop_input_exit_2(tmp_path, args, message):
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--dt", "0.005"], "--dt must divide 0.002 s"),
+        (["--dt", "0.01"], "--dt must divide 0.002 s"),
+        (["--duration", "0.001"], "--duration: must be in [0.01, 86400] s"),
+        (["--duration", "1e9"], "--duration: must be in [0.01, 86400] s"),
+        (["--seed", "-1"], "--seed: must be >= 0"),
+        (["--video", "VIDEO", "--fps", "0"], "--fps must be in [1, 240]"),
+        (["--video", "VIDEO", "--camera", "side"], "unknown camera 'side'"),
+        (["--video", "VIDEO", "--size", "4000x2000"], "exceeds the offscreen buffer"),
+        (["--ref", "0.5,0.4@-1"], "needs a finite R and T >= 0"),
+        (["--ref", "0.5@1,0.6@1"], "increasing T"),
+        (["--ref", "0.5,0.6"], "increasing T"),
+        (["--ref", ""], "is not R or R@T"),
+    ],
+)
+def test_more_bad_simulate_input(tmp_path, args, message):
+    out, video = tmp_path / "out.npz", tmp_path / "v.mp4"
+    args = [str(video) if a == "VIDEO" else a for a in args]
+    res = run_cli(
+        "simulate",
+        "--model",
+        "ode",
+        "--controller",
+        "lqr",
+        "--duration",
+        "0.5",
+        "--out",
+        str(out),
+        *args,
+    )
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not out.exists() and not video.exists()
+
+
+def test_a_coarser_step_that_divides_the_grid_runs(tmp_path):
+    out = tmp_path / "coarse.npz"
+    assert (
+        main(
+            [
+                "simulate",
+                "--model",
+                "mujoco",
+                "--controller",
+                "lqr",
+                "--noise",
+                "0.01",
+                "--dt",
+                "0.002",
+                "--duration",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert Run.load(out).meta["timestep"] == 0.002
+
+
+def test_a_reference_schedule_starting_later_holds_r0_first():
+    from bbmujoco.sim import Reference
+
+    ref = Reference.parse("0.8@2,0.3@6", initial=0.5)
+    assert [float(ref.at(t)) for t in (0.0, 1.99, 2.0, 5.0, 6.5)] == [0.5, 0.5, 0.8, 0.8, 0.3]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--wave", "0"], "--wave: must be >= 1"),
+        (["--wave", "-3"], "--wave: must be >= 1"),
+        (["--settle", "-1"], "--settle must be >= 0"),
+        (["--seed", "-1"], "--seed: must be >= 0"),
+        (["--threads", "-1"], "--threads: must be >= 0"),
+        (["--runs", "x"], "--runs: not an integer"),
+    ],
+)
+def test_bad_covariance_flags(args, message):
+    res = run_cli("covariance", "--model", "ode", "--runs", "4", "--duration", "6", *args)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1

@@ -26,10 +26,15 @@ def test_seed_gains_from_the_analytic_model(designs):
 def test_seed_gains_from_the_mujoco_linearization(designs):
     d = designs["mujoco"]
     np.testing.assert_allclose(d.lqr.K, SEED_K, rtol=0.02)
-    # the dominant observer gains; the tiny cross gains (1e-3 of these) follow MuJoCo's
-    # ball-spin coupling terms (A[3,1], B[3]) that the seed's model leaves out
+    # the gains of each sensor on its own states; the cross gains (r, r_dot from the encoder,
+    # theta, theta_dot from the ultrasonic) differ, even in sign: they follow MuJoCo's ball
+    # spin coupling (A[3, 1], A[3, 2], B[3]), which the seed's model leaves out
+    # (test_mujocos_extra_ball_terms_are_the_spin_coupling)
     for i, j in ((0, 0), (1, 0), (2, 1), (3, 1)):
         assert d.observer.L[i, j] == pytest.approx(SEED_KO[i, j], rel=0.02)
+    ode = designs["ode"].observer.L
+    assert np.sign(d.observer.L[3, 0]) != np.sign(ode[3, 0])  # the coupling flips this one
+    assert abs(d.observer.L[3, 0] - ode[3, 0]) < 1.0
 
 
 def _final_lqr(params, model, designs, r0=0.2, r_ref=0.8, duration=10.0):

@@ -82,3 +82,14 @@ def test_random_controls_raise_no_warnings(params, scene):
         mujoco.mj_step(m, d, nstep=10)
     assert all(w.number == 0 for w in d.warning)
     assert np.all(np.isfinite(d.qpos))
+
+
+def test_the_scene_floor_catches_a_ball_that_leaves_the_beam(params):
+    from bbmujoco.state import StateMap
+
+    m = M.load_model(params, scene=True, motor="native")
+    d = mujoco.MjData(m)
+    StateMap(m, params).set(d, [0, 0, 0.95, 0.5], 0.0)
+    mujoco.mj_step(m, d, nstep=3000)
+    ball_z = d.qpos[m.joint("ball_z").qposadr[0]]
+    assert ball_z == pytest.approx(m.geom("floor").pos[2] + params.ball_radius, abs=1e-3)

@@ -110,3 +110,19 @@ def test_trim_outside_the_beam_is_refused(plants, r):
 def test_trim_that_cannot_converge(plants):
     with pytest.raises(UserError, match="did not converge"):
         trim(plants["ode"], 0.5, tol=0.0, max_iter=2)
+
+
+def test_mujocos_extra_ball_terms_are_the_spin_coupling(params, lins):
+    """MuJoCo's r_dd row carries (J/R)(d/L) theta_dd / (M + J/R^2) more than the seed's ODE.
+
+    A rolling ball's spin follows the beam's turn; the seed's model drops that inertial
+    coupling. It is why MuJoCo's A[3, 1], A[3, 2], B[3] (and so the small cross gains of the
+    observer) are not zero.
+    """
+    p = params
+    coupling = (p.ball_inertia / p.ball_radius) * (p.gear_length / p.beam_length)
+    coupling /= p.ball_mass + p.ball_inertia / p.ball_radius**2
+    mj, ode = lins["mujoco"], lins["ode"]
+    extra_a, extra_b = mj.A[3] - ode.A[3], mj.B[3, 0] - ode.B[3, 0]
+    np.testing.assert_allclose(extra_a[1:3], coupling * mj.A[1, 1:3], rtol=0.01)
+    assert extra_b == pytest.approx(coupling * mj.B[1, 0], rel=0.01)

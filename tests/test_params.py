@@ -60,3 +60,30 @@ def test_missing_file(tmp_path):
 def test_params_are_frozen(params):
     with pytest.raises(AttributeError):
         params.ball_mass = 1.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ('gearbox_efficiency = "0.5"\n', "gearbox_efficiency must be a number"),
+        ('gearbox_inertia = "x"\n', "gearbox_inertia must be a number"),
+        ("gearbox_inertia = true\n", "gearbox_inertia must be a number"),
+        ("encoder_counts = 0\n", "encoder_counts must be an integer >= 1"),
+        ("encoder_counts = 1.5\n", "encoder_counts must be an integer >= 1"),
+        ("ball_mass = 0.2\n[params]\nbeam_mass = 0.3\n", "beside its \\[params\\] table"),
+    ],
+)
+def test_every_parameter_is_type_checked(tmp_path, text, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(UserError, match=match):
+        load_params(f)
+
+
+def test_encoder_counts_set_the_encoder_quantum(tmp_path):
+    from bbmujoco.sensors import SensorConfig
+
+    f = tmp_path / "fine.toml"
+    f.write_text("encoder_counts = 27136\n")  # 512 counts on the motor, behind the 53:1 box
+    q = SensorConfig.for_params(load_params(f)).encoder_quantum
+    assert q == pytest.approx(2 * math.pi / 27136)

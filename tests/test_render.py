@@ -180,3 +180,40 @@ def test_simulate_video_in_one_step(tmp_path):
     )
     frames = iio.imread(video, index=None)
     assert frames.shape == (30, 240, 320, 3)
+
+
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("npy", "is a single array"),
+        ("meta", "meta is not JSON"),
+        ("nan", "x must hold finite numbers"),
+        ("order", "t must increase strictly"),
+        ("extra", "r_ref must be numbers with one row per sample"),
+        ("strings", "x must hold finite numbers"),
+        ("t_off", "t_ball_off must be one number"),
+    ],
+)
+def test_malformed_run_files_are_refused(tmp_path, case, message):
+    t = np.arange(5) * 0.01
+    arrays = {"t": t, "x": np.zeros((5, 4)), "u": np.zeros(5)}
+    path = tmp_path / "run.npz"
+    if case == "npy":
+        path = tmp_path / "run.npy"
+        np.save(path, np.zeros(3))
+    else:
+        if case == "meta":
+            arrays["meta"] = np.array("{not json")
+        elif case == "nan":
+            arrays["x"][2, 1] = np.nan
+        elif case == "order":
+            arrays["t"] = t[::-1].copy()
+        elif case == "extra":
+            arrays["r_ref"] = np.zeros(3)
+        elif case == "strings":
+            arrays["x"] = np.full((5, 4), "a")
+        elif case == "t_off":
+            arrays["t_ball_off"] = np.zeros(2)
+        np.savez(path, **arrays)
+    with pytest.raises(UserError, match=message):
+        Run.load(path)
