@@ -141,7 +141,7 @@ def test_covariance_cli_json():
     "args, message",
     [
         (["--noise", "0"], "--noise must be > 0"),
-        (["--runs", "1"], "--runs must be >= 2"),
+        (["--runs", "1"], "--runs: must be >= 2"),
         (["--duration", "3"], "--duration must exceed"),
     ],
 )
