@@ -10,6 +10,15 @@ from bbmujoco.cli import main
 from bbmujoco.run import Run
 
 
+def refused(res, message, *outputs):
+    """A user's mistake: exit 2, one line naming it, no traceback, none of ``outputs`` left."""
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
+    assert not any(path.exists() for path in outputs)
+    return True
+
+
 def run_cli(*args):
     return subprocess.run(
         [sys.executable, "-m", "bbmujoco", *args], capture_output=True, text=True, timeout=300
@@ -95,10 +104,7 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message):
     args = [{"PARAMS_NEG": str(neg), "PARAMS_UNKNOWN": str(unknown)}.get(a, a) for a in args]
     out = tmp_path / "out.npz"
     res = run_cli("simulate", "--model", "ode", "--duration", "0.5", "--out", str(out), *args)
-    assert res.returncode == 2
-    assert message in res.stderr
-    assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
-    assert not out.exists()
+    assert refused(res, message, out)
 
 
 @pytest.mark.parametrize("target", ["missing_dir/out.npz", "a_file/out.npz", "."])
@@ -128,8 +134,7 @@ def test_trim_and_linearize_json(tmp_path):
 @pytest.mark.parametrize("r", ["0", "1", "1.5", "-0.2"])
 def test_trim_outside_the_beam_exit_2(command, r):
     res = run_cli(command, "--model", "ode", "--r", r)
-    assert res.returncode == 2 and "r must be in (0, 1.0) m" in res.stderr
-    assert len(res.stderr.strip().splitlines()) == 1
+    assert refused(res, "r must be in (0, 1.0) m")
 
 
 def test_simulate_linear_model(tmp_path):
@@ -212,30 +217,6 @@ def test_simulate_lqg_writes_measurements_and_estimates(tmp_path):
         (["--r-lin", "1.2"], "--r-lin must be in (0, 1.0) m"),
         (["--noise", "-0.1"], "--noise must be >= 0"),
         (["--saturation", "-1"], "--saturation must be >= 0"),
-    ],
-)
-def test_bad_closed_loop_input_exit_2(tmp_path, args, message):
-    out = tmp_path / "out.npz"
-    res = run_cli(
-        "simulate",
-        "--model",
-        "ode",
-        "--controller",
-        "lqr",
-        "--duration",
-        "0.5",
-        "--out",
-        str(out),
-        *args,
-    )
-    assert res.returncode == 2, res.stderr
-    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
-    assert not out.exists()
-
-
-@pytest.mark.parametrize(
-    "args, message",
-    [
         (["--dt", "0.005"], "--dt must divide 0.002 s"),
         (["--dt", "0.01"], "--dt must divide 0.002 s"),
         (["--duration", "0.001"], "--duration: must be in [0.01, 86400] s"),
@@ -250,7 +231,7 @@ def test_bad_closed_loop_input_exit_2(tmp_path, args, message):
         (["--ref", ""], "is not R or R@T"),
     ],
 )
-def test_more_bad_simulate_input(tmp_path, args, message):
+def test_bad_closed_loop_input_exit_2(tmp_path, args, message):
     out, video = tmp_path / "out.npz", tmp_path / "v.mp4"
     args = [str(video) if a == "VIDEO" else a for a in args]
     res = run_cli(
@@ -265,9 +246,7 @@ def test_more_bad_simulate_input(tmp_path, args, message):
         str(out),
         *args,
     )
-    assert res.returncode == 2, res.stderr
-    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
-    assert not out.exists() and not video.exists()
+    assert refused(res, message, out, video)
 
 
 def test_a_coarser_step_that_divides_the_grid_runs(tmp_path):
@@ -315,5 +294,4 @@ def test_a_reference_schedule_starting_later_holds_r0_first():
 )
 def test_bad_covariance_flags(args, message):
     res = run_cli("covariance", "--model", "ode", "--runs", "4", "--duration", "6", *args)
-    assert res.returncode == 2, res.stderr
-    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert refused(res, message)
