@@ -24,8 +24,8 @@
          contype; the linkage geoms collide with nothing). -->
     <geom name="floor" type="plane" size="0 0 0.05" pos="0 0 -0.4" material="floor"
           contype="2" conaffinity="1" condim="3"/>
-    <camera name="front" pos="0.5 -1.25 0.0" xyaxes="1 0 0 0 0.1 1" fovy="40"/>
-    <camera name="close" pos="0.85 -0.55 0.0" xyaxes="1 0 0 0 0.1 1" fovy="45"/>
+    <camera name="front" pos="0.5 -1.2 0.3" xyaxes="1 0 0 0 0.3 1" fovy="40"/>
+    <camera name="close" pos="0.8 -0.6 0.15" xyaxes="1 0 0 0 0.3 1" fovy="40"/>
     <camera name="perspective" pos="1.4 -1.2 0.5" xyaxes="0.7 0.7 0 -0.25 0.25 0.93" fovy="45"/>
   </worldbody>
 </mujoco>
