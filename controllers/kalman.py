@@ -419,11 +419,16 @@ class MultiRateKalman:
             rows = _rows(has_theta, has_r)
             offset = self._x_lin[[I_THETA, I_R]][rows]
             self._readings[has_theta, has_r] = (self._model.H[rows], offset, rows)
-        # the steady-state gain columns of each pattern at each phase, contiguous
-        self._fixed_gains = [
-            {key: np.ascontiguousarray(g[:, rows]) for key, (_, _, rows) in self._readings.items()}
-            for g in self._steady.gains
-        ]
+        # per phase and reading pattern: the fused matrices of :meth:`_fixed_update`
+        eye = np.eye(len(self._model.Phi))
+        self._fixed_tables = []
+        for gains in self._steady.gains:
+            table = {}
+            for key, (H, offset, rows) in self._readings.items():
+                G = np.ascontiguousarray(gains[:, rows])
+                I_GH = eye - G @ H
+                table[key] = (I_GH @ self._model.Phi, I_GH @ self._model.Gamma, G, H, offset, rows)
+            self._fixed_tables.append(table)
         self.reset(self._x_lin if x0 is None else x0, P0)
 
     @property
@@ -500,22 +505,44 @@ class MultiRateKalman:
         """
         u_prev = finite_scalar(u_prev, "u_prev")
         readings = (optional_measurement(y_theta, "y_theta"), optional_measurement(y_r, "y_r"))
-        m = self._model
-        if self._predict_next:
-            self._z = m.Phi @ self._z + m.Gamma * (u_prev - self._u_lin)
-            if not self._fixed:
-                self._P = _predict(m, self._P)
-        self._predict_next = True
         has_theta, has_r = readings[0] is not None, readings[1] is not None
-        if not (has_theta or has_r):
-            return self.x_hat
-        H, offset, rows = self._readings[has_theta, has_r]
-        y = np.array([readings[row] for row in rows]) - offset
+        predict, self._predict_next = self._predict_next, True
+        du = u_prev - self._u_lin
         if self._fixed:
-            last = m.r_period_steps - 1
-            self._phase = 0 if has_r else min(self._phase + 1, last)
-            gain = self._fixed_gains[self._phase][has_theta, has_r]
-        else:
+            self._fixed_update(predict, du, readings, has_theta, has_r)
+            return self.x_hat
+        m = self._model
+        if predict:
+            self._z = m.Phi @ self._z + m.Gamma * du
+            self._P = _predict(m, self._P)
+        if has_theta or has_r:
+            H, offset, rows = self._readings[has_theta, has_r]
+            y = np.array([readings[row] for row in rows]) - offset
             gain, self._P = _correct(self._P, H, m.variances[rows])
-        self._z = self._z + gain @ (y - H @ self._z)
+            self._z = self._z + gain @ (y - H @ self._z)
         return self.x_hat
+
+    def _fixed_update(
+        self,
+        predict: bool,
+        du: float,
+        readings: tuple[float | None, float | None],
+        has_theta: bool,
+        has_r: bool,
+    ) -> None:
+        """One period on the periodic steady-state gains, prediction and correction fused.
+
+        With gain G and readings H: z+ = (I - G H)(Phi z + Gamma du) + G y = M z + N du + G y.
+        """
+        m = self._model
+        self._phase = 0 if has_r else min(self._phase + 1, m.r_period_steps - 1)
+        if not (has_theta or has_r):
+            if predict:
+                self._z = m.Phi @ self._z + m.Gamma * du
+            return
+        M, N, G, H, offset, rows = self._fixed_tables[self._phase][has_theta, has_r]
+        y = np.array([readings[row] for row in rows]) - offset
+        if predict:
+            self._z = M @ self._z + N * du + G @ y
+        else:
+            self._z = self._z + G @ (y - H @ self._z)
