@@ -97,15 +97,16 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", metavar="FILE", help="TOML file of parameter overrides")
 
 
-def _add_model(parser: argparse.ArgumentParser, linear: bool = False) -> None:
+def _add_model(parser: argparse.ArgumentParser, linear: bool = False, motor: bool = True) -> None:
     choices = (*MODELS, "linear") if linear else MODELS
     parser.add_argument("--model", choices=choices, default="mujoco", help="plant (default mujoco)")
-    parser.add_argument(
-        "--motor",
-        choices=MOTORS,
-        default="callback",
-        help="MuJoCo motor actuator (default callback)",
-    )
+    if motor:  # a batch (covariance) always runs the native motor: no Python on its threads
+        parser.add_argument(
+            "--motor",
+            choices=MOTORS,
+            default="callback",
+            help="MuJoCo motor actuator (default callback)",
+        )
     parser.add_argument(
         "--kinematics",
         choices=KINEMATICS,
@@ -135,7 +136,11 @@ def _check_dt(dt: float) -> None:
 
 def _nonlinear_plant(args: argparse.Namespace, p: BallBeamParams, model: str) -> Plant:
     return make_plant(
-        model, p, timestep=getattr(args, "dt", 0.001), motor=args.motor, kinematics=args.kinematics
+        model,
+        p,
+        timestep=getattr(args, "dt", 0.001),
+        motor=getattr(args, "motor", "native"),
+        kinematics=args.kinematics,
     )
 
 
@@ -501,9 +506,12 @@ def build_parser() -> argparse.ArgumentParser:
         op_p.add_argument("--json", action="store_true", help="print JSON")
         op_p.set_defaults(func=func)
 
-    cov_p = sub.add_parser("covariance", help="Lyapunov covariance against Monte Carlo")
+    cov_p = sub.add_parser(
+        "covariance",
+        help="Lyapunov covariance against Monte Carlo (MuJoCo runs its native motor there)",
+    )
     _add_common(cov_p)
-    _add_model(cov_p)
+    _add_model(cov_p, motor=False)
     _add_design(cov_p)
     cov_p.add_argument("--noise", type=finite, default=0.01, help="motor noise, fraction of 4 V")
     cov_p.add_argument("--seed", type=integer(0), default=0, help="seed of the runs' noise")
