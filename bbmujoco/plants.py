@@ -72,6 +72,7 @@ class MujocoPlant:
         self.model = load_model(params, motor=motor, timestep=timestep)
         self.data = mujoco.MjData(self.model)
         self.map = StateMap(self.model, params)
+        self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counts
 
     def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
         """Set the minimal state (closed loop, ball at contact equilibrium) at t = 0."""
@@ -85,7 +86,7 @@ class MujocoPlant:
 
     def check(self) -> None:
         """Raise :class:`SimulationDiverged` on any MuJoCo warning or non-finite state."""
-        counts = self.data.warning.number
+        counts = self._warnings
         if counts.any():
             i = int(np.flatnonzero(counts)[0])
             name, count = mujoco.mjtWarning(i).name, int(counts[i])

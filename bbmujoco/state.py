@@ -115,7 +115,7 @@ class StateMap:
     def get(self, d: mujoco.MjData) -> NDArray[np.float64]:
         """Read the minimal state ``[theta, theta_dot, r, r_dot]`` from ``d``."""
         i = self.idx
-        q, v = d.qpos, d.qvel
+        q, v = d.qpos.tolist(), d.qvel.tolist()  # Python floats: cheap scalar arithmetic
         return np.array(
             _project(
                 q[i.beam],
