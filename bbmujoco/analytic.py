@@ -26,11 +26,9 @@ from bbmujoco import kinematics as kin
 from bbmujoco.params import BallBeamParams
 
 
-def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_] | bool:
-    """True where the ball is on the beam, 0 <= r <= L (the seed's test, inclusive).
-
-    A float gives a bool (cheap, for the stepping loop), an array an array.
-    """
+def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_]:
+    """True where the ball is on the beam, 0 <= r <= L (the seed's test, inclusive)."""
+    r = np.asarray(r, dtype=float)
     return (r >= 0.0) & (r <= p.beam_length)
 
 
@@ -60,7 +58,7 @@ def derivatives(
     lk = kin.linkage(p, th, kinematics)
     M, J, R = p.ball_mass, p.ball_inertia, p.ball_radius
     L, d = p.beam_length, p.gear_length
-    on = on_beam(p, np.asarray(r))
+    on = on_beam(p, r)
     r_load = np.where(on, r, 0.0)
     beam_inertia = J + p.beam_inertia + M * r_load**2 + p.lever_mass * L**2
     j_theta = (

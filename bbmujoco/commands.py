@@ -25,6 +25,7 @@ from bbmujoco.operating_point import linearize, trim
 from bbmujoco.params import BallBeamParams, load_params
 from bbmujoco.plants import MODELS, LinearPlant, Plant, SimulationDiverged, make_plant
 from bbmujoco.run import Run
+from bbmujoco.sensors import NOISE_HOLD
 from bbmujoco.sim import SAMPLE_PERIOD, Reference, constant, simulate
 from controllers import Controller, DesignError
 
@@ -55,8 +56,8 @@ def positive(text: str) -> float:
     return value
 
 
-def integer(minimum: int):
-    """An argparse type: an integer >= ``minimum``."""
+def integer(minimum: int, maximum: int | None = None):
+    """An argparse type: an integer >= ``minimum`` (and <= ``maximum``)."""
 
     def parse(text: str) -> int:
         try:
@@ -65,6 +66,8 @@ def integer(minimum: int):
             raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {text!r}")
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f"must be <= {maximum}, got {text!r}")
         return value
 
     return parse
@@ -120,17 +123,21 @@ def _check_r(p: BallBeamParams, r: float, name: str) -> None:
         raise UserError(f"{name} must be in [0, {p.beam_length}] m (on the beam), got {r}")
 
 
-#: The physics step must divide both the control period and the motor noise's hold.
-STEP_GRID = 0.002  # s: the greatest common divisor of 10 ms and 6 ms
 MAX_DURATION = 86400.0  # s
+MAX_NOISE = 1.0  # motor noise as a fraction of the rated voltage
+MAX_RUNS = 100_000
+MIN_DT = 1e-5  # s
 
 
-def _check_dt(dt: float) -> None:
-    n = round(STEP_GRID / dt)
-    if not (0 < dt <= STEP_GRID and math.isclose(n * dt, STEP_GRID, rel_tol=1e-9)):
+def _check_dt(dt: float, noise: float) -> None:
+    """The physics step must divide the control period, and the noise hold when there is noise."""
+    periods = [SAMPLE_PERIOD, NOISE_HOLD] if noise > 0 else [SAMPLE_PERIOD]
+    grid = math.gcd(*(round(1e6 * t) for t in periods)) / 1e6  # s
+    n = round(grid / dt)
+    if not (MIN_DT <= dt <= grid and math.isclose(n * dt, grid, rel_tol=1e-9)):
+        what = "the 10 ms control period and the 6 ms noise hold" if noise > 0 else "10 ms"
         raise UserError(
-            f"--dt must divide {STEP_GRID} s (the 10 ms control period and the 6 ms noise "
-            f"hold), e.g. 0.002, 0.001, 0.0005; got {dt}"
+            f"--dt must be at least {MIN_DT:g} s and divide {grid:g} s ({what}); got {dt}"
         )
 
 
@@ -183,9 +190,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """Run a plant open loop (constant voltage) or under LQR / LQG, and save the run."""
     p = load_params(args.params)
     _check_r(p, args.r0, "--r0")
-    _check_dt(args.dt)
-    if not 0 <= args.noise:
-        raise UserError(f"--noise must be >= 0 (0.01 is the seed's 1 %), got {args.noise}")
+    _check_dt(args.dt, args.noise)
+    if not 0 <= args.noise <= MAX_NOISE:
+        raise UserError(
+            f"--noise must be in [0, {MAX_NOISE:g}] (0.01 is the seed's 1 %), got {args.noise}"
+        )
     if args.saturation is not None and args.saturation < 0:
         raise UserError(f"--saturation must be >= 0 V (0: none), got {args.saturation}")
     if args.ref is not None:
@@ -226,7 +235,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         model=args.model,
         controller=args.controller,
         motor=args.motor if args.model == "mujoco" else None,
-        kinematics=args.kinematics if "ode" in (args.model, args.lin_from) else "exact",
+        kinematics=args.kinematics
+        if args.model == "ode" or (args.model == "linear" and args.lin_from == "ode")
+        else "exact",
         r_lin=args.r_lin,
         lin_from=args.lin_from if args.model == "linear" else None,
         voltage=args.voltage if args.controller == "open" else None,
@@ -281,8 +292,10 @@ def cmd_covariance(args: argparse.Namespace) -> int:
     from bbmujoco.report import progress_bar
 
     p = load_params(args.params)
-    if args.noise <= 0:
-        raise UserError(f"--noise must be > 0 (0.01 is the seed's 1 %), got {args.noise}")
+    if not 0 < args.noise <= MAX_NOISE:
+        raise UserError(
+            f"--noise must be in (0, {MAX_NOISE:g}] (0.01 is the seed's 1 %), got {args.noise}"
+        )
     if args.settle < 0:
         raise UserError(f"--settle must be >= 0 s, got {args.settle}")
     if not args.duration > args.settle:
@@ -322,6 +335,7 @@ def cmd_covariance(args: argparse.Namespace) -> int:
             "u": mc.std_u,
         },
         "saturated_fraction": mc.saturated_fraction,
+        "offset": mc.offset.tolist(),
     }
     if args.json:
         print(json.dumps(doc))
@@ -515,7 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_design(cov_p)
     cov_p.add_argument("--noise", type=finite, default=0.01, help="motor noise, fraction of 4 V")
     cov_p.add_argument("--seed", type=integer(0), default=0, help="seed of the runs' noise")
-    cov_p.add_argument("--runs", type=integer(2), default=128, help="Monte Carlo runs")
+    cov_p.add_argument("--runs", type=integer(2, MAX_RUNS), default=128, help="Monte Carlo runs")
     cov_p.add_argument("--duration", type=duration, default=40.0, help="length of each run, s")
     cov_p.add_argument("--settle", type=finite, default=5.0, help="discarded start, s (>= 0)")
     cov_p.add_argument("--wave", type=integer(1), default=64, help="runs stepped together")

@@ -23,7 +23,7 @@ from bbmujoco.batch import BatchPlant
 from bbmujoco.design import Design
 from bbmujoco.params import BallBeamParams
 from bbmujoco.sensors import CONTROL_PERIOD, NOISE_HOLD, motor_noise_intensity
-from bbmujoco.sim import hold_chunks, noise_samples
+from bbmujoco.sim import HoldSchedule, noise_samples
 from controllers import lyapunov_covariance, sampled_covariance
 
 Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
@@ -112,6 +112,7 @@ def monte_carlo(
     if not 0 <= first < n:
         raise ValueError(f"settle {settle} s must be shorter than the duration {duration} s")
     limit = saturation if saturation else math.inf
+    schedule = HoldSchedule(n_sub, n_hold)
     K, u0, x0 = d.lqr.K, d.lin.u0, d.lin.x0
     children = np.random.default_rng(seed).spawn(runs)
     n_noise = n * n_sub // n_hold + 2
@@ -138,7 +139,7 @@ def monte_carlo(
                     first_moment += dx
                     uw = u[:wave]
                     wave_u += (uw.sum(), uw @ uw, np.count_nonzero(np.abs(uw) >= limit), wave)
-                for i, steps in hold_chunks(k, n_sub, n_hold):
+                for i, steps in schedule.chunks(k):
                     batch.advance(u + w[:, i], steps)
                 if progress is not None:
                     progress((done + wave * (k + 1) / n) / runs)

@@ -127,11 +127,12 @@ def _e3(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 
 def _e4(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     lin, linear = _linear_about(p, model)
-    duration = 6.0 if quick else 22.0
+    duration = 18.0 if quick else 22.0  # the 0.68772 V ball leaves at about 17 s
     own = simulate(make_plant(model, p), constant(lin.u0), lin.x0, duration)
     seed_offset = simulate(make_plant(model, p), constant(SEED_OFFSET_V), lin.x0, duration)
     # the seed's linmod took its linearization at the offset voltage itself, so its linear
-    # model sits still there (Fig. 11); about the true trim the linear model drifts too
+    # model sits still there by construction (Fig. 11: "wrongly indicates that the system is
+    # stable"); about the true trim the linear model drifts away too
     seed_linmod = LinearPlant(p, lin.A, lin.B, lin.x0, SEED_OFFSET_V)
     seed_linear = simulate(seed_linmod, constant(SEED_OFFSET_V), lin.x0, duration)
     trim_linear = simulate(linear, constant(SEED_OFFSET_V), lin.x0, duration)
@@ -141,7 +142,6 @@ def _e4(p: BallBeamParams, model: str, quick: bool) -> Outcome:
         "r_drift_own_trim": float(np.abs(own.x[on, 2] - lin.r).max()),
         "t_ball_off_own_trim": own.t_ball_off,
         "t_ball_off_seed_offset": seed_offset.t_ball_off,
-        "r_linear_seed_offset": float(np.abs(seed_linear.x[:, 2] - lin.r).max()),
         "t_linear_trim_leaves": trim_linear.t_ball_off,
         "t_ball_off_0688": above.t_ball_off,
         "r_off_0688": float(np.interp(above.t_ball_off, above.t, above.x[:, 2]))
@@ -471,11 +471,6 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("t_ball_off_own_trim", "own trim: ball leaves at, s", "— (unstable)"),
             Quantity(
                 "t_ball_off_seed_offset", "0.68772 V: ball leaves the free end at, s", "about 17"
-            ),
-            Quantity(
-                "r_linear_seed_offset",
-                "0.68772 V: linear model about 0.68772 V (linmod's), largest drift, m",
-                "0 (stays)",
             ),
             Quantity(
                 "t_linear_trim_leaves",

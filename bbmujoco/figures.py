@@ -9,8 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-
+from bbmujoco.motor_test_rig import RPM_PER_RAD_S
 from bbmujoco.plots import bar_figure, curve_figure, state_figure
 
 if TYPE_CHECKING:
@@ -51,7 +50,7 @@ def motor(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
         for model, outcome in outcomes.items():
             run = outcome.runs[f"step_{inertia}"]
             style = "-" if model == "mujoco" else "--"
-            rpm = run.x[:, 1] * run.meta["gear_ratio"] * 60 / (2 * np.pi)
+            rpm = run.x[:, 1] * run.meta["gear_ratio"] * RPM_PER_RAD_S
             ax.plot(1e3 * run.t, rpm, style, label=LABEL[model])
         ax.set_xlabel("t (ms)")
         ax.set_ylabel("motor speed (rpm)")

@@ -50,15 +50,18 @@ def atomic_folder(final: Path) -> Iterator[Path]:
     place, so a failure at any point leaves the old one intact.
     """
     tmp = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}."))
+    old = None
     try:
         yield tmp
-        old = None
         if final.exists():
             old = Path(tempfile.mkdtemp(dir=final.parent, prefix=f".{final.name}.old."))
             os.replace(final, old / final.name)
         publish(tmp, final)
-        if old is not None:
-            shutil.rmtree(old)
     except BaseException:
+        if old is not None and (old / final.name).exists():
+            os.replace(old / final.name, final)  # put the earlier folder back
+            shutil.rmtree(old)
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    if old is not None:
+        shutil.rmtree(old)

@@ -56,7 +56,7 @@ def _check_scene(m: mujoco.MjModel, width: int, height: int, camera: str) -> Non
 def check_video_options(p: BallBeamParams, fps: float, size: tuple[int, int], camera: str) -> None:
     """Refuse bad video options before any work (no OpenGL needed): fps, size, camera."""
     if not (math.isfinite(fps) and 1 <= fps <= 240):
-        raise UserError(f"--fps must be in [1, 240], got {fps}")
+        raise UserError(f"--fps must be in [1, 240], got {fps}")  # as in animate
     _check_scene(load_model(p, scene=True, motor="native"), *size, camera)
 
 
@@ -217,7 +217,8 @@ def animate(
     """Render ``run`` to an H.264 yuv420p MP4 at ``out`` (written atomically); return frames."""
     import imageio.v2 as imageio
 
-    check_video_options(p, fps, size, camera)
+    if not (math.isfinite(fps) and 1 <= fps <= 240):  # the scene is checked by the Replayer
+        raise UserError(f"--fps must be in [1, 240], got {fps}")
     out = Path(out)
     width, height = size
     times = frame_times(run, fps)

@@ -67,6 +67,9 @@ def _progress(done: int, total: int, label: str) -> None:
     progress_bar(done / total, f"{done}/{total} {label}")
 
 
+#: What a study folder holds; only such a folder (or an empty one) is replaced.
+STUDY_LAYOUT = {"report.md", "data", "figures", "videos"}
+
 #: Video settings of the full study and of ``--quick``: (fps, (width, height)).
 VIDEO = {False: (30.0, (1280, 720)), True: (15.0, (640, 360))}
 
@@ -85,10 +88,11 @@ def _check_output(out: Path) -> Path:
     here = Path.cwd().resolve()
     if out.resolve() in (here, *here.parents):
         raise UserError(f"output folder {str(out)!r} is the working folder or above it")
-    if out.is_dir() and any(out.iterdir()) and not (out / "report.md").is_file():
+    if out.is_dir() and not {e.name for e in out.iterdir()} <= STUDY_LAYOUT:
         raise UserError(
-            f"output folder {str(out)!r} holds files and no earlier report.md; "
-            "give a new folder or an earlier study's, which is replaced"
+            f"output folder {str(out)!r} holds more than an earlier study "
+            f"({', '.join(sorted(STUDY_LAYOUT))}); give a new folder or an earlier study's, "
+            "which is replaced"
         )
     return parent
 

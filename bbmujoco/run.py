@@ -13,6 +13,9 @@ from numpy.typing import NDArray
 from bbmujoco.errors import UserError
 from bbmujoco.files import atomic_file
 
+#: Shapes of the known extra series after their N rows.
+EXTRA_COLUMNS = {"r_ref": (), "w": (), "y": (2,), "x_hat": (4,)}
+
 
 @dataclass
 class Run:
@@ -78,20 +81,25 @@ class Run:
                 "need t (N,), x (N, 4), u (N,) with N >= 2"
             )
         for key, arr in (("t", t), ("x", x), ("u", u)):
-            if not np.issubdtype(arr.dtype, np.number) or not np.all(np.isfinite(arr)):
+            if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
                 raise UserError(f"run file {name}: {key} must hold finite numbers")
         if not np.all(np.diff(t) > 0):
             raise UserError(f"run file {name}: t must increase strictly")
         t_off = data.pop("t_ball_off", np.array(np.nan))
-        if t_off.size != 1 or not np.issubdtype(t_off.dtype, np.number):
+        if t_off.size != 1 or t_off.dtype.kind not in "iuf":
             raise UserError(f"run file {name}: t_ball_off must be one number")
         try:
             meta = json.loads(str(data.pop("meta"))) if "meta" in data else {}
         except json.JSONDecodeError:
             raise UserError(f"run file {name}: meta is not JSON") from None
+        if not isinstance(meta, dict):
+            raise UserError(f"run file {name}: meta must be a JSON object")
         for key, arr in data.items():
-            if arr.ndim == 0 or arr.shape[0] != t.size or not np.issubdtype(arr.dtype, np.number):
+            shape = (t.size, *EXTRA_COLUMNS[key]) if key in EXTRA_COLUMNS else None
+            if arr.dtype.kind not in "iuf" or arr.ndim == 0 or arr.shape[0] != t.size:
                 raise UserError(f"run file {name}: {key} must be numbers with one row per sample")
+            if shape is not None and arr.shape != shape:
+                raise UserError(f"run file {name}: {key} must have shape {shape}, got {arr.shape}")
         return cls(
             t=t.astype(float),
             x=x.astype(float),

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
+from controllers import ENCODER_QUANTUM
 
 #: The control period and the encoder's sampling period, s (100 Hz).
 CONTROL_PERIOD = 0.01
@@ -47,7 +48,7 @@ class SensorConfig:
         Total width of the uniform ultrasonic error as a fraction of the beam length.
     """
 
-    encoder_quantum: float = 2.0 * math.pi / 512.0
+    encoder_quantum: float = ENCODER_QUANTUM
     control_period: float = CONTROL_PERIOD
     ultrasonic_period: float = 0.1
     ultrasonic_delay: float = 0.11

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bbmujoco.analytic import on_beam
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import MujocoPlant, Plant, steps_per
@@ -107,19 +106,30 @@ class Reference:
         return np.asarray(self.values)[np.maximum(i, 0)]
 
 
-def hold_chunks(k: int, n_sub: int, n_hold: int) -> list[tuple[int, int]]:
-    """Split control period ``k`` (``n_sub`` steps) at the noise-hold boundaries.
+class HoldSchedule:
+    """Where the held motor noise changes within each control period.
 
-    Returns ``(noise sample index, steps)`` pairs covering the period, the noise held
-    ``n_hold`` steps per sample from t = 0.
+    Period ``k`` (``n_sub`` steps) is split at the noise-hold boundaries (a new sample every
+    ``n_hold`` steps from t = 0); the pattern repeats every lcm(n_sub, n_hold) steps, so it
+    is computed once for one cycle.
     """
-    chunks = []
-    j, end = k * n_sub, (k + 1) * n_sub
-    while j < end:
-        nxt = min(end, (j // n_hold + 1) * n_hold)
-        chunks.append((j // n_hold, nxt - j))
-        j = nxt
-    return chunks
+
+    def __init__(self, n_sub: int, n_hold: int) -> None:
+        self.cycle = math.lcm(n_sub, n_hold) // n_sub  # control periods per cycle
+        self.samples_per_cycle = self.cycle * n_sub // n_hold
+        self._chunks = []
+        for k in range(self.cycle):
+            chunks, j, end = [], k * n_sub, (k + 1) * n_sub
+            while j < end:
+                nxt = min(end, (j // n_hold + 1) * n_hold)
+                chunks.append((j // n_hold, nxt - j))
+                j = nxt
+            self._chunks.append(chunks)
+
+    def chunks(self, k: int) -> list[tuple[int, int]]:
+        """``(noise sample index, steps)`` pairs covering control period ``k``."""
+        first = (k // self.cycle) * self.samples_per_cycle
+        return [(first + i, steps) for i, steps in self._chunks[k % self.cycle]]
 
 
 def noise_samples(
@@ -194,6 +204,7 @@ def simulate(
     x = np.empty((n, 4))
     u = np.empty(n)
     r_ref = reference.at(t)
+    beam_length = plant.params.beam_length
     y = np.full((n, 2), np.nan)
     w_log = np.zeros(n)
     has_estimate = hasattr(controller, "x_hat")
@@ -201,10 +212,7 @@ def simulate(
     t_off, gap = math.nan, 0.0
     measure_gap = isinstance(plant, MujocoPlant)
 
-    # the noise boundaries repeat every `cycle` control periods (samples_per_cycle samples)
-    cycle = math.lcm(n_sub, n_hold) // n_sub
-    samples_per_cycle = cycle * n_sub // n_hold
-    chunks = [hold_chunks(k, n_sub, n_hold) for k in range(cycle)]
+    schedule = HoldSchedule(n_sub, n_hold)
     plant.reset(x0)
     u_prev = 0.0
     for k in range(n):
@@ -219,13 +227,14 @@ def simulate(
         obs = Observation(state=x[k], theta=float(y[k, 0]), r=r_reading)
         u[k] = min(max(controller.command(obs, r_ref[k], u_prev), -limit), limit)
         u_prev = u[k]
-        if k == 0:  # start in the contact equilibrium under the first voltage (MuJoCo)
+        if k == 0:
+            # start in the contact equilibrium under the first voltage (MuJoCo)
             plant.reset(x0, u[0])
         if has_estimate:
             x_hat[k] = controller.x_hat
         if measure_gap:
             gap = max(gap, plant.loop_gap())
-        if math.isnan(t_off) and not on_beam(plant.params, float(x[k, 2])):
+        if math.isnan(t_off) and not 0.0 <= x[k, 2] <= beam_length:  # analytic.on_beam
             t_off = float(t[k])
             if on_ball_off is not None:
                 on_ball_off(t_off)
@@ -234,10 +243,10 @@ def simulate(
         if noise <= 0:
             plant.advance(u[k], n_sub)
             continue
-        first = (k // cycle) * samples_per_cycle
-        w_log[k] = w[first + chunks[k % cycle][0][0]]
-        for i, steps in chunks[k % cycle]:
-            plant.advance(u[k] + w[first + i], steps)
+        chunks = schedule.chunks(k)
+        w_log[k] = w[chunks[0][0]]
+        for i, steps in chunks:
+            plant.advance(u[k] + w[i], steps)
     extra = {"r_ref": r_ref, "y": y, "w": w_log}
     if x_hat is not None:
         extra["x_hat"] = x_hat

@@ -419,15 +419,15 @@ class MultiRateKalman:
             rows = _rows(has_theta, has_r)
             offset = self._x_lin[[I_THETA, I_R]][rows]
             self._readings[has_theta, has_r] = (self._model.H[rows], offset, rows)
-        # per phase and reading pattern: the fused matrices of :meth:`_fixed_update`
-        eye = np.eye(len(self._model.Phi))
+        # fixed gains: per phase and reading pattern, the fused (M, N, G) of _fixed_update
         self._fixed_tables = []
-        for gains in self._steady.gains:
+        eye = np.eye(len(self._model.Phi))
+        for gains in self._steady.gains if self._fixed else ():
             table = {}
-            for key, (H, offset, rows) in self._readings.items():
+            for key, (H, _, rows) in self._readings.items():
                 G = np.ascontiguousarray(gains[:, rows])
                 I_GH = eye - G @ H
-                table[key] = (I_GH @ self._model.Phi, I_GH @ self._model.Gamma, G, H, offset, rows)
+                table[key] = (I_GH @ self._model.Phi, I_GH @ self._model.Gamma, G)
             self._fixed_tables.append(table)
         self.reset(self._x_lin if x0 is None else x0, P0)
 
@@ -540,7 +540,8 @@ class MultiRateKalman:
             if predict:
                 self._z = m.Phi @ self._z + m.Gamma * du
             return
-        M, N, G, H, offset, rows = self._fixed_tables[self._phase][has_theta, has_r]
+        M, N, G = self._fixed_tables[self._phase][has_theta, has_r]
+        H, offset, rows = self._readings[has_theta, has_r]
         y = np.array([readings[row] for row in rows]) - offset
         if predict:
             self._z = M @ self._z + N * du + G @ y

@@ -90,7 +90,8 @@ def test_python_dash_m_and_ball_off_message(tmp_path):
         (["--r0", "1.5"], "--r0 must be in [0, 1.0] m"),
         (["--r0", "-0.1"], "--r0 must be in [0, 1.0] m"),
         (["--duration", "-1"], "--duration: must be in [0.01, 86400] s"),
-        (["--dt", "0.003"], "--dt must divide 0.002 s"),
+        (["--dt", "0.003"], "divide 0.01 s (10 ms)"),
+        (["--dt", "1e-300"], "--dt must be at least 1e-05 s"),
         (["--model", "foo"], "invalid choice: 'foo'"),
         (["--params", "PARAMS_NEG"], "parameter ball_mass must be a finite number > 0, got -0.1"),
         (["--params", "PARAMS_UNKNOWN"], "unknown parameter 'beam_colour'"),
@@ -215,10 +216,11 @@ def test_simulate_lqg_writes_measurements_and_estimates(tmp_path):
         (["--ref", "1.0"], "reference 1.0 m must be in (0, 1.0) m"),
         (["--ref", "0.5,0.9@x"], "is not R or R@T"),
         (["--r-lin", "1.2"], "--r-lin must be in (0, 1.0) m"),
-        (["--noise", "-0.1"], "--noise must be >= 0"),
+        (["--noise", "-0.1"], "--noise must be in [0, 1]"),
         (["--saturation", "-1"], "--saturation must be >= 0"),
-        (["--dt", "0.005"], "--dt must divide 0.002 s"),
-        (["--dt", "0.01"], "--dt must divide 0.002 s"),
+        (["--dt", "0.005", "--noise", "0.01"], "divide 0.002 s (the 10 ms control period"),
+        (["--dt", "0.003", "--noise", "0.01"], "divide 0.002 s"),
+        (["--noise", "1e300"], "--noise must be in [0, 1]"),
         (["--duration", "0.001"], "--duration: must be in [0.01, 86400] s"),
         (["--duration", "1e9"], "--duration: must be in [0.01, 86400] s"),
         (["--seed", "-1"], "--seed: must be >= 0"),
@@ -290,8 +292,30 @@ def test_a_reference_schedule_starting_later_holds_r0_first():
         (["--seed", "-1"], "--seed: must be >= 0"),
         (["--threads", "-1"], "--threads: must be >= 0"),
         (["--runs", "x"], "--runs: not an integer"),
+        (["--runs", "1000000000000"], "--runs: must be <= 100000"),
+        (["--noise", "1e300"], "--noise must be in (0, 1]"),
     ],
 )
 def test_bad_covariance_flags(args, message):
     res = run_cli("covariance", "--model", "ode", "--runs", "4", "--duration", "6", *args)
     assert refused(res, message)
+
+
+def test_runs_record_the_kinematics_that_ran(tmp_path):
+    runs = {}
+    for model, extra in (("mujoco", []), ("ode", ["--kinematics", "exact"]), ("linear", [])):
+        out = tmp_path / f"{model}.npz"
+        assert (
+            main(["simulate", "--model", model, "--duration", "0.5", "--out", str(out), *extra])
+            == 0
+        )
+        runs[model] = Run.load(out).meta["kinematics"]
+    assert runs == {"mujoco": "exact", "ode": "exact", "linear": "closed-form"}
+
+
+def test_a_coarse_step_is_fine_without_noise(tmp_path):
+    out = tmp_path / "coarse.npz"
+    assert (
+        main(["simulate", "--model", "ode", "--dt", "0.005", "--duration", "1", "--out", str(out)])
+        == 0
+    )

@@ -140,7 +140,7 @@ def test_covariance_cli_json():
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--noise", "0"], "--noise must be > 0"),
+        (["--noise", "0"], "--noise must be in (0, 1]"),
         (["--runs", "1"], "--runs: must be >= 2"),
         (["--duration", "3"], "--duration must exceed"),
     ],

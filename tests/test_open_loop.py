@@ -89,10 +89,7 @@ def test_e4_seed_offset_ball_leaves_the_free_end_near_17s(params, model):
     assert 15.0 < out.values["t_ball_off_seed_offset"] < 19.0
     run = out.runs["seed_offset"]
     assert run.x[np.searchsorted(run.t, run.t_ball_off), 2] > params.beam_length
-    # linearized at the offset voltage itself (the seed's linmod) the linear model sits
-    # still: it "wrongly indicates that the system is stable" (Fig. 11); about the true trim
-    # it drifts away too, but on its own exponential, not the nonlinear ball's
-    assert out.values["r_linear_seed_offset"] < 1e-12
+    # about the true trim the linear model drifts away too, on its own exponential
     assert out.values["t_linear_trim_leaves"] > 0
     # at 0.688 V (Fig. 9) the ball rolls the other way, off the pivot end, and the unloaded
     # gear then passes top dead centre

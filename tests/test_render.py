@@ -1,5 +1,6 @@
 """Offscreen MP4 animation of runs (MUJOCO_GL=egl headless)."""
 
+import re
 import subprocess
 import sys
 
@@ -192,6 +193,9 @@ def test_simulate_video_in_one_step(tmp_path):
         ("extra", "r_ref must be numbers with one row per sample"),
         ("strings", "x must hold finite numbers"),
         ("t_off", "t_ball_off must be one number"),
+        ("complex", "x must hold finite numbers"),
+        ("meta_list", "meta must be a JSON object"),
+        ("extra_shape", "r_ref must have shape (5,)"),
     ],
 )
 def test_malformed_run_files_are_refused(tmp_path, case, message):
@@ -214,6 +218,12 @@ def test_malformed_run_files_are_refused(tmp_path, case, message):
             arrays["x"] = np.full((5, 4), "a")
         elif case == "t_off":
             arrays["t_ball_off"] = np.zeros(2)
+        elif case == "complex":
+            arrays["x"] = np.zeros((5, 4), dtype=complex)
+        elif case == "meta_list":
+            arrays["meta"] = np.array("[1, 2]")
+        elif case == "extra_shape":
+            arrays["r_ref"] = np.zeros((5, 2))
         np.savez(path, **arrays)
-    with pytest.raises(UserError, match=message):
+    with pytest.raises(UserError, match=re.escape(message)):
         Run.load(path)

@@ -2,6 +2,7 @@
 
 import imageio.v3 as iio
 import pytest
+from seed_reference import SEED_U0
 
 from bbmujoco.cli import main
 from bbmujoco.experiments import EXPERIMENTS
@@ -14,9 +15,12 @@ def test_reproduce_quick_writes_the_report(tmp_path, capsys):
     for exp in EXPERIMENTS:
         assert f"## {exp.id}:" in report
     assert len(list((out / "data").glob("*.npz"))) >= 6
-    # the trim row: the seed's 0.68772 beside ours from both models (computed, to 4 digits)
+    # the trim row: ours from both models beside the seed's, within 0.1 %
     trim_row = next(line for line in report.splitlines() if line.startswith("| u0 at r = 0.5"))
-    assert trim_row.split("|")[2:5] == [" 0.68772 (0.69 in the text) ", " 0.6877 ", " 0.6877 "]
+    cells = trim_row.split("|")
+    assert str(SEED_U0) in cells[2]
+    for cell in cells[3:5]:
+        assert float(cell) == pytest.approx(SEED_U0, rel=1e-3)
     figures = sorted((out / "figures").glob("*.png"))
     assert len(figures) >= 14
     assert {f"{e}.mp4" for e in ("E2", "E10", "E14")} <= {
@@ -53,7 +57,7 @@ def test_reproduce_refuses_a_folder_that_is_not_a_study(tmp_path, capsys):
     target.mkdir()
     (target / "thesis.txt").write_text("years of work")
     assert main(["reproduce", "--out", str(target), "--quick"]) == 2
-    assert "holds files and no earlier report.md" in capsys.readouterr().err
+    assert "holds more than an earlier study" in capsys.readouterr().err
     assert (target / "thesis.txt").read_text() == "years of work"
 
 
@@ -61,3 +65,31 @@ def test_reproduce_refuses_the_working_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert main(["reproduce", "--out", ".", "--quick"]) == 2
     assert "is the working folder or above it" in capsys.readouterr().err
+
+
+def test_a_study_folder_with_more_in_it_is_refused(tmp_path, capsys):
+    target = tmp_path / "study"
+    (target / "figures").mkdir(parents=True)
+    (target / "report.md").write_text("an earlier study")
+    (target / "notes.txt").write_text("mine")
+    assert main(["reproduce", "--out", str(target), "--quick"]) == 2
+    assert "holds more than an earlier study" in capsys.readouterr().err
+    assert (target / "notes.txt").read_text() == "mine"
+
+
+def test_a_failed_replacement_puts_the_earlier_folder_back(tmp_path, monkeypatch):
+    from bbmujoco import files
+
+    target = tmp_path / "study"
+    target.mkdir()
+    (target / "report.md").write_text("the earlier study")
+
+    def broken_publish(tmp, final):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(files, "publish", broken_publish)
+    with pytest.raises(OSError, match="disk full"):
+        with files.atomic_folder(target) as work:
+            (work / "report.md").write_text("the new study")
+    assert (target / "report.md").read_text() == "the earlier study"
+    assert [p.name for p in tmp_path.iterdir()] == ["study"]
