@@ -19,10 +19,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco import analytic
+from bbmujoco.errors import SimulationDiverged
 from bbmujoco.model import load_model
 from bbmujoco.motor import callbacks_suspended
 from bbmujoco.params import BallBeamParams
-from bbmujoco.plants import SimulationDiverged
 from bbmujoco.state import StateMap
 
 
@@ -118,7 +118,8 @@ class AnalyticBatch:
         def f(state: NDArray[np.float64]) -> NDArray[np.float64]:
             return analytic.derivatives(self.params, state, v, self.kinematics)
 
-        x = analytic.rk4(f, self._x, self.timestep, nsteps)
+        with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
+            x = analytic.rk4(f, self._x, self.timestep, nsteps)
         if not np.all(np.isfinite(x)):
             raise SimulationDiverged("the analytic model diverged in a batched run")
         self._x = x

@@ -18,12 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from bbmujoco.design import FINAL_Q, FINAL_RHO, GAINS, Design, design, eigen_pairs
-from bbmujoco.errors import UserError
+from bbmujoco.errors import SimulationDiverged, UserError
 from bbmujoco.kinematics import KINEMATICS
 from bbmujoco.motor import MOTORS
 from bbmujoco.operating_point import linearize, trim
 from bbmujoco.params import BallBeamParams, load_params
-from bbmujoco.plants import MODELS, LinearPlant, Plant, SimulationDiverged, make_plant
+from bbmujoco.plants import MODELS, LinearPlant, Plant, make_plant
 from bbmujoco.run import Run
 from bbmujoco.sensors import NOISE_HOLD
 from bbmujoco.sim import SAMPLE_PERIOD, Reference, constant, simulate

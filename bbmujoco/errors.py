@@ -8,5 +8,12 @@ class UserError(ValueError):
     """
 
 
+class SimulationDiverged(RuntimeError):
+    """The physics produced a non-finite state, MuJoCo warned, or no consistent state exists.
+
+    The command line prints it on one line and exits with status 1.
+    """
+
+
 #: What to install when MuJoCo has no usable offscreen OpenGL.
 EGL_HINT = "install Mesa's EGL (Debian: apt-get install libegl1 libgl1-mesa-dri)"

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco import analytic
+from bbmujoco.errors import SimulationDiverged
 from bbmujoco.kinematics import KINEMATICS
 from bbmujoco.model import load_model
 from bbmujoco.params import BallBeamParams
@@ -44,10 +45,6 @@ class Plant(Protocol):
     @property
     def time(self) -> float:
         """Simulated time since the last reset, s."""
-
-
-class SimulationDiverged(RuntimeError):
-    """The physics produced a non-finite state or MuJoCo raised a warning."""
 
 
 class MujocoPlant:
@@ -145,7 +142,8 @@ class AnalyticPlant:
 
     def advance(self, voltage: float, nsteps: int) -> None:
         """Integrate ``nsteps`` RK4 steps at constant ``voltage``."""
-        x = analytic.rk4(lambda s: self._f(s, voltage), self._x, self.timestep, nsteps)
+        with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
+            x = analytic.rk4(lambda s: self._f(s, voltage), self._x, self.timestep, nsteps)
         if not np.all(np.isfinite(x)):
             raise SimulationDiverged(f"the analytic model diverged at t={self.time:.3f} s")
         self._x = x

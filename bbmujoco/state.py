@@ -18,6 +18,7 @@ from scipy.optimize import brentq
 
 from bbmujoco import kinematics as kin
 from bbmujoco.analytic import on_beam
+from bbmujoco.errors import SimulationDiverged
 from bbmujoco.model import Indices
 from bbmujoco.params import BallBeamParams
 
@@ -104,8 +105,9 @@ class StateMap:
             while residual(deep) < 0.0:
                 deep *= 4.0
                 if deep < -0.1 * self.p.ball_radius:
-                    raise RuntimeError(
-                        f"no contact equilibrium for the ball at r={r} (state {list(x)})"
+                    raise SimulationDiverged(
+                        f"no contact equilibrium for the ball at r={r} m under {voltage} V: "
+                        "the beam accelerates away from it"
                     )
             h = brentq(residual, deep, 0.0, xtol=1e-15, rtol=1e-14)
         residual(h)

@@ -319,3 +319,14 @@ def test_a_coarse_step_is_fine_without_noise(tmp_path):
         main(["simulate", "--model", "ode", "--dt", "0.005", "--duration", "1", "--out", str(out)])
         == 0
     )
+
+
+@pytest.mark.parametrize("model", ["mujoco", "ode"])
+def test_a_diverging_simulation_says_so_in_one_line(tmp_path, model):
+    out = tmp_path / "div.npz"
+    res = run_cli(
+        "simulate", "--model", model, "--voltage", "1e9", "--duration", "1", "--out", str(out)
+    )
+    assert res.returncode == 1
+    assert "the simulation diverged" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
