@@ -18,6 +18,8 @@ MODELS = ("ode", "mujoco")
 def _fmt(value: float) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "—"
+    if 1e3 <= abs(value) < 1e7:
+        return f"{value:.0f}"  # rpm and friends: whole numbers, not 1.188e+04
     return f"{value:.4g}"
 
 
