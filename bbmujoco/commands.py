@@ -21,7 +21,7 @@ from bbmujoco.design import FINAL_Q, FINAL_RHO, GAINS, Design, design, eigen_pai
 from bbmujoco.errors import SimulationDiverged, UserError
 from bbmujoco.kinematics import KINEMATICS
 from bbmujoco.motor import MOTORS
-from bbmujoco.operating_point import linearize, trim
+from bbmujoco.operating_point import Linearization, linearize, trim
 from bbmujoco.params import BallBeamParams, load_params
 from bbmujoco.plants import MODELS, LinearPlant, Plant, make_plant
 from bbmujoco.run import Run
@@ -124,6 +124,7 @@ def _check_r(p: BallBeamParams, r: float, name: str) -> None:
 
 
 MAX_DURATION = 86400.0  # s
+COVARIANCE_R = 0.5  # m: the seed's regulator point for the covariance study
 MAX_NOISE = 1.0  # motor noise as a fraction of the rated voltage
 MAX_RUNS = 100_000
 MIN_DT = 1e-5  # s
@@ -151,11 +152,12 @@ def _nonlinear_plant(args: argparse.Namespace, p: BallBeamParams, model: str) ->
     )
 
 
-def _plant(args: argparse.Namespace, p: BallBeamParams) -> Plant:
-    """The plant a command asks for; ``linear`` is linearized at ``--r-lin`` on ``--lin-from``."""
+def _plant(args: argparse.Namespace, p: BallBeamParams, lin: Linearization | None = None) -> Plant:
+    """The plant a command asks for; ``linear`` is ``lin`` or its own linearization."""
     if args.model != "linear":
         return _nonlinear_plant(args, p, args.model)
-    lin = linearize(_nonlinear_plant(args, p, args.lin_from), args.r_lin)
+    if lin is None:
+        lin = linearize(_nonlinear_plant(args, p, args.lin_from), args.r_lin)
     return LinearPlant(p, lin.A, lin.B, lin.x0, lin.u0, timestep=args.dt)
 
 
@@ -169,20 +171,18 @@ def weights(text: str) -> tuple[float, ...]:
         ) from None
 
 
-def _design(args: argparse.Namespace, p: BallBeamParams) -> Design:
+def _design(args: argparse.Namespace, p: BallBeamParams, r: float) -> Design:
+    """LQR and observer at ball position ``r`` on the model the command runs (or linearizes)."""
     model = args.lin_from if args.model == "linear" else args.model
     try:
-        return design(
-            _nonlinear_plant(args, p, model), args.r_lin, args.q, args.rho, gain=args.gain
-        )
+        return design(_nonlinear_plant(args, p, model), r, args.q, args.rho, gain=args.gain)
     except DesignError as exc:
         raise UserError(str(exc)) from None
 
 
-def _controller(args: argparse.Namespace, p: BallBeamParams) -> Controller:
-    if args.controller == "open":
+def _controller(args: argparse.Namespace, p: BallBeamParams, d: Design | None) -> Controller:
+    if d is None:
         return constant(args.voltage)
-    d = _design(args, p)
     return d.state_feedback() if args.controller == "lqr" else d.lqg(p)
 
 
@@ -214,8 +214,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         from bbmujoco.render import check_video_options, parse_size
 
         check_video_options(p, args.fps, parse_size(args.size), args.camera)
-    plant = _plant(args, p)
-    controller = _controller(args, p)
+    # a closed loop's design linearizes the same model at the same point --model linear needs
+    d = _design(args, p, args.r_lin) if args.controller != "open" else None
+    plant = _plant(args, p, d.lin if d is not None else None)
+    controller = _controller(args, p, d)
 
     def ball_off(t: float) -> None:
         print(f"the ball left the beam at t = {t:.2f} s; the run goes on to {args.duration} s")
@@ -263,8 +265,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_design(args: argparse.Namespace) -> int:
     """LQR gain and Kalman observer gain on a model's linearization."""
     p = load_params(args.params)
-    args.r_lin = args.r
-    d = _design(args, p)
+    d = _design(args, p, args.r)
     doc = {
         "model": args.model,
         "r": args.r,
@@ -302,8 +303,7 @@ def cmd_covariance(args: argparse.Namespace) -> int:
         raise UserError(
             f"--duration must exceed the {args.settle} s settling time, got {args.duration}"
         )
-    args.r_lin = 0.5
-    d = _design(args, p)
+    d = _design(args, p, COVARIANCE_R)
     prediction = predict(d, p, args.noise)
     batch = make_batch(
         args.model, p, min(args.wave, args.runs), nthread=args.threads, kinematics=args.kinematics

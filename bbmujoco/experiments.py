@@ -18,8 +18,8 @@ import numpy as np
 from bbmujoco import figures as fig
 from bbmujoco import motor_test_rig
 from bbmujoco.batch import make_batch
-from bbmujoco.covariance import monte_carlo, predict
-from bbmujoco.design import FINAL_Q, design
+from bbmujoco.covariance import MonteCarlo, monte_carlo, predict
+from bbmujoco.design import FINAL_Q, Design, design
 from bbmujoco.operating_point import Linearization, linearize, trim
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import LinearPlant, Plant, make_plant
@@ -321,19 +321,22 @@ def _e14(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 STATE_NAMES = ("theta", "theta_dot", "r", "r_dot")
 SEED_LYAPUNOV = ("6.2e-4", "0.11", "9.1e-6", "3.6e-6")
 SEED_SIMULINK = ("5.2e-4", "0.097", "2.9e-6", "2.0e-6")
+#: The seed's 10 % noise run: std of r (mm), theta (deg), V (V, "about 1")
+SEED_NOISE_10PCT = (16.0, 13.0, 1.0)
 
 
-def _monte_carlo(p: BallBeamParams, model: str, noise: float, runs: int, duration: float):
-    d = design(make_plant(model, p), 0.5)
+def _monte_carlo(
+    p: BallBeamParams, model: str, d: Design, noise: float, runs: int, duration: float
+) -> MonteCarlo:
     batch = make_batch(model, p, min(64, runs))
-    mc = monte_carlo(
+    return monte_carlo(
         batch, d, noise, seed=11, runs=runs, duration=duration, saturation=p.rated_voltage
     )
-    return d, mc
 
 
 def _e11(p: BallBeamParams, model: str, quick: bool) -> Outcome:
-    d, mc = _monte_carlo(p, model, 0.01, 32 if quick else 128, 20.0 if quick else 40.0)
+    d = design(make_plant(model, p), 0.5)
+    mc = _monte_carlo(p, model, d, 0.01, 32 if quick else 128, 20.0 if quick else 40.0)
     pred = predict(d, p, 0.01)
     values: dict[str, float] = {"runs": mc.runs}
     for i, name in enumerate(STATE_NAMES):
@@ -366,17 +369,18 @@ def _e11_quantities() -> tuple[Quantity, ...]:
 def _e12(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     values: dict[str, float] = {}
     runs: dict[str, Run] = {}
+    plant = make_plant(model, p)
+    d = design(plant, 0.5)
     for noise in (0.01, 0.1):
-        _, mc = _monte_carlo(p, model, noise, 16 if quick else 64, 15.0 if quick else 30.0)
+        mc = _monte_carlo(p, model, d, noise, 16 if quick else 64, 15.0 if quick else 30.0)
         tag = f"{round(100 * noise)}pct"
         values[f"std_r_mm_{tag}"] = 1e3 * math.sqrt(mc.covariance[2, 2])
         values[f"std_theta_deg_{tag}"] = math.degrees(math.sqrt(mc.covariance[0, 0]))
         values[f"std_u_{tag}"] = mc.std_u
         values[f"saturated_{tag}"] = mc.saturated_fraction
-        plant = make_plant(model, p)
         runs[f"noise_{tag}"] = _closed_loop_run(
             plant,
-            design(plant, 0.5).state_feedback(),
+            d.state_feedback(),
             0.5,
             0.5,
             10.0,
@@ -608,9 +612,9 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("std_r_mm_1pct", "1 %: std r, mm", "3 (Lyapunov); 1.7 (Simulink)"),
             Quantity("std_theta_deg_1pct", "1 %: std θ, deg", "1.4"),
             Quantity("std_u_1pct", "1 %: std V, V", "—"),
-            Quantity("std_r_mm_10pct", "10 %: std r, mm", "16"),
-            Quantity("std_theta_deg_10pct", "10 %: std θ, deg", "13"),
-            Quantity("std_u_10pct", "10 %: std V, V", "about 1"),
+            Quantity("std_r_mm_10pct", "10 %: std r, mm", f"{SEED_NOISE_10PCT[0]:g}"),
+            Quantity("std_theta_deg_10pct", "10 %: std θ, deg", f"{SEED_NOISE_10PCT[1]:g}"),
+            Quantity("std_u_10pct", "10 %: std V, V", f"about {SEED_NOISE_10PCT[2]:g}"),
             Quantity("saturated_10pct", "10 %: fraction of time at 4 V", "routinely reaches 4 V"),
         ),
         measure=_e12,

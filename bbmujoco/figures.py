@@ -118,7 +118,9 @@ def noise_levels(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
     runs = [(name.replace("noise_", "") + " noise", run) for name, run in mj.runs.items()]
     paths = [state_figure(runs, f"{exp_id}: motor noise (MuJoCo)", folder / f"{exp_id}.png")]
     labels = ["std r (mm)", "std θ (deg)", "std V (V)"]
-    series = {"seed 10 %": [16.0, 13.0, 1.0]}
+    from bbmujoco.experiments import SEED_NOISE_10PCT
+
+    series = {"seed 10 %": list(SEED_NOISE_10PCT)}
     for m, o in outcomes.items():
         v = o.values
         series[f"{LABEL[m]} 10 %"] = [
