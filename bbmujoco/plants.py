@@ -69,7 +69,9 @@ class MujocoPlant:
         self.model = load_model(params, motor=motor, timestep=timestep)
         self.data = mujoco.MjData(self.model)
         self.map = StateMap(self.model, params)
+        self._ctrl = self.data.ctrl  # mjData's fixed buffers: views that stay valid
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counts
+        self._no_warnings = bytes(self._warnings.nbytes)
 
     def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
         """Set the minimal state (closed loop, ball at contact equilibrium) at t = 0."""
@@ -78,13 +80,13 @@ class MujocoPlant:
 
     def advance(self, voltage: float, nsteps: int) -> None:
         """Hold ``voltage`` over ``nsteps`` physics steps (one C call)."""
-        self.data.ctrl[0] = voltage
+        self._ctrl[0] = voltage
         mujoco.mj_step(self.model, self.data, nsteps)
 
     def check(self) -> None:
         """Raise :class:`SimulationDiverged` on any MuJoCo warning or non-finite state."""
         counts = self._warnings
-        if counts.any():
+        if counts.tobytes() != self._no_warnings:  # a fraction of counts.any()'s cost
             i = int(np.flatnonzero(counts)[0])
             name, count = mujoco.mjtWarning(i).name, int(counts[i])
             raise SimulationDiverged(f"MuJoCo warned {name} ({count}x) at t={self.data.time:.3f} s")

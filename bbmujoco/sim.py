@@ -117,19 +117,29 @@ class HoldSchedule:
     def __init__(self, n_sub: int, n_hold: int) -> None:
         self.cycle = math.lcm(n_sub, n_hold) // n_sub  # control periods per cycle
         self.samples_per_cycle = self.cycle * n_sub // n_hold
-        self._chunks = []
+        patterns = []
         for k in range(self.cycle):
             chunks, j, end = [], k * n_sub, (k + 1) * n_sub
             while j < end:
                 nxt = min(end, (j // n_hold + 1) * n_hold)
                 chunks.append((j // n_hold, nxt - j))
                 j = nxt
-            self._chunks.append(chunks)
+            patterns.append(tuple(chunks))
+        self._patterns = tuple(patterns)
+
+    def period(self, k: int) -> tuple[int, tuple[tuple[int, int], ...]]:
+        """Control period ``k`` as ``(first, chunks)``: ``(offset, steps)`` pairs covering it.
+
+        Chunk ``(offset, steps)`` holds noise sample ``first + offset`` for ``steps`` steps.
+        Nothing is built per call: the loop asks once every control period.
+        """
+        cycles, phase = divmod(k, self.cycle)
+        return cycles * self.samples_per_cycle, self._patterns[phase]
 
     def chunks(self, k: int) -> list[tuple[int, int]]:
         """``(noise sample index, steps)`` pairs covering control period ``k``."""
-        first = (k // self.cycle) * self.samples_per_cycle
-        return [(first + i, steps) for i, steps in self._chunks[k % self.cycle]]
+        first, pattern = self.period(k)
+        return [(first + offset, steps) for offset, steps in pattern]
 
 
 def noise_samples(
@@ -201,57 +211,65 @@ def simulate(
     limit = saturation if saturation else math.inf
 
     t = np.arange(n) * period
-    x = np.empty((n, 4))
-    u = np.empty(n)
     r_ref = reference.at(t)
     beam_length = plant.params.beam_length
-    y = np.full((n, 2), np.nan)
-    w_log = np.zeros(n)
     has_estimate = hasattr(controller, "x_hat")
-    x_hat = np.empty((n, 4)) if has_estimate else None
     t_off, gap = math.nan, 0.0
     measure_gap = isinstance(plant, MujocoPlant)
 
+    # the loop runs once per control period: it works on Python floats, appends to lists
+    # and builds the run's arrays at the end
     schedule = HoldSchedule(n_sub, n_hold)
+    noise_list, r_ref_list = w.tolist(), r_ref.tolist()
+    x: list[NDArray[np.float64]] = []
+    u: list[float] = []
+    y: list[tuple[float, float]] = []  # encoder, ultrasonic (NaN where none arrived)
+    w_log: list[float] = []
+    x_hat: list[NDArray[np.float64]] = []
+    r_history: list[float] = []  # true r at each control instant, for the ultrasonic's delay
     plant.reset(x0)
     u_prev = 0.0
     for k in range(n):
-        x[k] = plant.state()
-        y[k, 0] = sensor.encoder(x[k, 0])
-        r_reading = sensor.ultrasonic(k, x[:, 2])
-        if r_reading is not None:
-            y[k, 1] = r_reading
+        state = plant.state()
+        x.append(state)
+        theta, _, r, _ = state.tolist()
+        r_history.append(r)
+        theta_reading = sensor.encoder(theta)
+        r_reading = sensor.ultrasonic(k, r_history)
+        y.append((theta_reading, math.nan if r_reading is None else r_reading))
         if k == 0:
             # what a rig knows at start: its first readings, and that it starts at rest
-            controller.reset(np.array([y[0, 0], 0.0, r_reading, 0.0]))
-        obs = Observation(state=x[k], theta=float(y[k, 0]), r=r_reading)
-        u[k] = min(max(controller.command(obs, r_ref[k], u_prev), -limit), limit)
-        u_prev = u[k]
+            controller.reset(np.array([theta_reading, 0.0, r_reading, 0.0]))
+        observation = Observation(state, theta_reading, r_reading)
+        u_prev = min(max(controller.command(observation, r_ref_list[k], u_prev), -limit), limit)
+        u.append(u_prev)
         if k == 0:
             # start in the contact equilibrium under the first voltage (MuJoCo)
-            plant.reset(x0, u[0])
+            plant.reset(x0, u_prev)
         if has_estimate:
-            x_hat[k] = controller.x_hat
+            x_hat.append(controller.x_hat)
         if measure_gap:
             gap = max(gap, plant.loop_gap())
-        if math.isnan(t_off) and not 0.0 <= x[k, 2] <= beam_length:  # analytic.on_beam
+        if not 0.0 <= r <= beam_length and math.isnan(t_off):  # analytic.on_beam
             t_off = float(t[k])
             if on_ball_off is not None:
                 on_ball_off(t_off)
         if k == n - 1:
+            w_log.append(0.0)
             break
         if noise <= 0:
-            plant.advance(u[k], n_sub)
+            w_log.append(0.0)
+            plant.advance(u_prev, n_sub)
             continue
-        chunks = schedule.chunks(k)
-        w_log[k] = w[chunks[0][0]]
-        for i, steps in chunks:
-            plant.advance(u[k] + w[i], steps)
-    extra = {"r_ref": r_ref, "y": y, "w": w_log}
-    if x_hat is not None:
-        extra["x_hat"] = x_hat
+        first, chunks = schedule.period(k)
+        w_log.append(noise_list[first + chunks[0][0]])
+        for offset, steps in chunks:
+            plant.advance(u_prev + noise_list[first + offset], steps)
+    extra = {"r_ref": r_ref, "y": np.array(y), "w": np.array(w_log)}
+    if has_estimate:
+        extra["x_hat"] = np.array(x_hat)
     meta = {"period": period, "timestep": plant.timestep, "noise": noise, "seed": seed}
     meta["saturation"] = saturation if saturation else None
     if measure_gap:
         meta["max_loop_gap"] = gap
-    return Run(t=t, x=x, u=u, t_ball_off=t_off, extra=extra, meta=meta)
+    return Run(t=t, x=np.array(x), u=np.array(u), t_ball_off=t_off, extra=extra, meta=meta)

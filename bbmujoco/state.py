@@ -54,15 +54,18 @@ class StateMap:
     def _set_ball(
         self, d: mujoco.MjData, alpha: float, alpha_dot: float, r: float, r_dot: float, h: float
     ) -> None:
-        """Ball centre at ``r`` along the beam and ``h`` normal to its centre path (m)."""
+        """Ball centre at ``r`` along the beam and ``h`` normal to its centre path (m).
+
+        Scalar arithmetic: the contact-equilibrium search calls this a few dozen times.
+        """
         i = self.idx
-        et = np.array([np.cos(alpha), np.sin(alpha)])
-        en = np.array([-np.sin(alpha), np.cos(alpha)])
-        c = r * et + h * en
-        c_dot = (r_dot - h * alpha_dot) * et + r * alpha_dot * en
+        ca, sa = math.cos(alpha), math.sin(alpha)  # e_t = (ca, sa), e_n = (-sa, ca)
+        along = r_dot - h * alpha_dot  # c_dot = along e_t + r alpha_dot e_n
         contact_radius = self.p.ball_radius + h / 2.0  # midway through the penetration -h
-        d.qpos[i.ball_x], d.qpos[i.ball_z] = c
-        d.qvel[i.ball_x_dof], d.qvel[i.ball_z_dof] = c_dot
+        d.qpos[i.ball_x] = r * ca - h * sa
+        d.qpos[i.ball_z] = r * sa + h * ca
+        d.qvel[i.ball_x_dof] = along * ca - r * alpha_dot * sa
+        d.qvel[i.ball_z_dof] = along * sa + r * alpha_dot * ca
         d.qvel[i.ball_spin_dof] = alpha_dot - r_dot / contact_radius
 
     def _normal_acceleration(self, d: mujoco.MjData) -> float:
@@ -75,12 +78,10 @@ class StateMap:
         the contact equilibrium in MuJoCo's own constraint model (m/s^2).
         """
         i = self.idx
-        alpha = d.qpos[i.beam]
-        et = np.array([np.cos(alpha), np.sin(alpha)])
-        en = np.array([-np.sin(alpha), np.cos(alpha)])
-        c = np.array([d.qpos[i.ball_x], d.qpos[i.ball_z]])
-        c_dd = np.array([d.qacc[i.ball_x_dof], d.qacc[i.ball_z_dof]])
-        return float(c_dd @ en - d.qacc[i.beam_dof] * (c @ et))
+        q, a = d.qpos.tolist(), d.qacc.tolist()
+        ca, sa = math.cos(q[i.beam]), math.sin(q[i.beam])
+        normal = -a[i.ball_x_dof] * sa + a[i.ball_z_dof] * ca  # c_dd . e_n
+        return normal - a[i.beam_dof] * (q[i.ball_x] * ca + q[i.ball_z] * sa)  # - alpha_dd c.e_t
 
     def set(self, d: mujoco.MjData, x: ArrayLike, voltage: float = 0.0) -> float:
         """Write the minimal state ``x`` into ``d`` (qpos, qvel, ctrl) and run ``mj_forward``.
@@ -177,8 +178,7 @@ class StateMap:
         ``efc_pos`` are the first; they describe the state of the last ``mj_forward`` (or the
         start of the last ``mj_step``).
         """
-        pos = d.efc_pos
-        return math.sqrt(pos[0] * pos[0] + pos[1] * pos[1] + pos[2] * pos[2])
+        return math.hypot(*d.efc_pos[:3].tolist())
 
 
 def _project(alpha, alpha_dot, cx, cz, vx, vz, theta, theta_dot, cos, sin):

@@ -1,15 +1,17 @@
 """The interface a simulation loop uses to drive any controller, once per control period."""
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 
-@dataclass(frozen=True)
-class Observation:
-    """What the loop hands a controller at one control instant.
+class Observation(NamedTuple):
+    """What the loop hands a controller at one control instant (immutable).
+
+    A named tuple rather than a dataclass: the loop builds one every control period, and
+    a tuple costs a fraction of a frozen dataclass's construction.
 
     Attributes
     ----------

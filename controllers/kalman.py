@@ -11,6 +11,7 @@ Two estimators of ``x = [theta, theta_dot, r, r_dot]`` from the outputs ``y = [t
   :func:`multirate_model`).
 """
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -343,8 +344,9 @@ def periodic_kalman_gains(
 class MultiRateKalman:
     """Discrete Kalman filter for the rig: encoder every period, delayed ultrasonic.
 
-    Works in deviations from the operating point ``(x_lin, u_lin)`` of the linear model but
-    takes absolute readings and voltages and returns absolute estimates. Each
+    Runs in absolute units on the linear model about the operating point ``(x_lin, u_lin)``,
+    written as the affine model ``z+ = Phi z + Gamma u + offset``: it takes absolute readings
+    and voltages and returns absolute estimates. Each
     :meth:`update` is one control period: predict over the period just ended with the
     voltage that was applied during it, then correct with whichever readings arrived. Which
     periods deliver an ultrasonic reading is decided by the caller (the sensor model); the
@@ -413,23 +415,56 @@ class MultiRateKalman:
         self._steady = periodic_kalman_gains(self._model)
         self._x_lin = np.zeros(N_STATES) if x_lin is None else state_vector(x_lin, "x_lin")
         self._u_lin = finite_scalar(u_lin, "u_lin")
-        # per reading pattern (encoder?, ultrasonic?): output rows, operating-point offset
-        self._readings = {}
-        for has_theta, has_r in ((True, True), (True, False), (False, True)):
-            rows = _rows(has_theta, has_r)
-            offset = self._x_lin[[I_THETA, I_R]][rows]
-            self._readings[has_theta, has_r] = (self._model.H[rows], offset, rows)
-        # fixed gains: per phase and reading pattern, the fused (M, N, G) of _fixed_update
-        self._fixed_tables = []
-        eye = np.eye(len(self._model.Phi))
-        for gains in self._steady.gains if self._fixed else ():
-            table = {}
-            for key, (H, _, rows) in self._readings.items():
-                G = np.ascontiguousarray(gains[:, rows])
-                I_GH = eye - G @ H
-                table[key] = (I_GH @ self._model.Phi, I_GH @ self._model.Gamma, G)
-            self._fixed_tables.append(table)
+        m = self._model
+        n = len(m.Phi)
+        D = m.r_delay_steps
+        # reset(): the augmented state of x0, the shift register extrapolated back at r_dot
+        self._augment = np.zeros((n, N_STATES))
+        self._augment[:N_STATES] = np.eye(N_STATES)
+        self._augment[N_STATES:, I_R] = 1.0
+        self._augment[N_STATES:, I_R_DOT] = -m.dt * np.arange(1, D + 1)
+        # the filter runs in absolute units on the affine model z+ = Phi z + Gamma u + offset
+        z_lin = self._augment @ self._x_lin
+        self._offset = z_lin - m.Phi @ z_lin - m.Gamma * self._u_lin
+        # the working vector [z, u, y_theta, y_r, 1] (0 where no reading) and a spare one
+        # that the next fixed-gain product is written into; z is a view of the head
+        self._v, self._v_spare = np.zeros(n + 4), np.zeros(n + 4)
+        self._v[-1] = self._v_spare[-1] = 1.0
+        self._z, self._z_spare = self._v[:n], self._v_spare[:n]
+        self._last_phase = m.r_period_steps - 1
+        self._fixed_tables = self._fused_tables() if self._fixed else {}
         self.reset(self._x_lin if x0 is None else x0, P0)
+
+    def _fused_tables(self) -> dict[tuple[bool, int, bool, bool], NDArray[np.float64]]:
+        """One matrix per case of a fixed-gain period, prediction and correction fused.
+
+        Keyed by (predict, phase, encoder?, ultrasonic?); each maps the working vector
+        ``[z, u, y_theta, y_r, 1]`` to the next ``z``. With gain G and readings H:
+        ``z+ = (I - G H)(Phi z + Gamma u + offset) + G y``; without prediction (the first
+        update after a reset) ``z+ = (I - G H) z + G y``; with no reading G is zero.
+        """
+        m = self._model
+        n = len(m.Phi)
+        eye = np.eye(n)
+        tables = {}
+        for phase, gains in enumerate(self._steady.gains):
+            for has_theta in (True, False):
+                for has_r in (True, False):
+                    rows = _rows(has_theta, has_r)
+                    G = np.zeros((n, 2))
+                    G[:, rows] = gains[:, rows]
+                    I_GH = eye - G @ m.H
+                    for predict in (True, False):
+                        W = np.zeros((n, n + 4))
+                        W[:, n + 1 : n + 3] = G
+                        if predict:
+                            W[:, :n] = I_GH @ m.Phi
+                            W[:, n] = I_GH @ m.Gamma
+                            W[:, n + 3] = I_GH @ self._offset
+                        else:
+                            W[:, :n] = I_GH
+                        tables[predict, phase, has_theta, has_r] = W
+        return tables
 
     @property
     def model(self) -> MultiRateModel:
@@ -443,8 +478,16 @@ class MultiRateKalman:
 
     @property
     def x_hat(self) -> NDArray[np.float64]:
-        """Current absolute estimate of ``[theta, theta_dot, r, r_dot]``, SI units."""
-        return self._x_lin + self._z[:N_STATES]
+        """Current absolute estimate of ``[theta, theta_dot, r, r_dot]``, SI units.
+
+        A new array after each update (the filter never reads it back).
+        """
+        return self._x_hat
+
+    def _publish(self) -> NDArray[np.float64]:
+        """Set and return :attr:`x_hat` from the augmented estimate (once per update)."""
+        self._x_hat = self._z[:N_STATES].copy()  # never read back: a caller may keep it
+        return self._x_hat
 
     @property
     def P(self) -> NDArray[np.float64]:
@@ -468,19 +511,15 @@ class MultiRateKalman:
             Its error covariance; by default the periodic steady-state prior at phase 0
             (that of a filter that has been running).
         """
-        x0 = state_vector(x0, "x0")
-        D = self._model.r_delay_steps
-        T = np.zeros((N_STATES + D, N_STATES))
-        T[:N_STATES] = np.eye(N_STATES)
-        T[N_STATES:, I_R] = 1.0
-        T[N_STATES:, I_R_DOT] = -self._model.dt * np.arange(1, D + 1)
-        self._z = T @ (x0 - self._x_lin)
+        T = self._augment
+        self._z[:] = T @ state_vector(x0, "x0")
         if P0 is None:
             self._P = self._steady.P_prior[0].copy()
         else:
             self._P = T @ covariance(P0, "P0", N_STATES) @ T.T
         self._predict_next = False
         self._phase = 0
+        self._publish()
 
     def update(
         self, u_prev: float, y_theta: float | None, y_r: float | None
@@ -503,47 +542,48 @@ class MultiRateKalman:
         ndarray, shape (4,)
             The absolute estimate :attr:`x_hat`.
         """
-        u_prev = finite_scalar(u_prev, "u_prev")
-        readings = (optional_measurement(y_theta, "y_theta"), optional_measurement(y_r, "y_r"))
-        has_theta, has_r = readings[0] is not None, readings[1] is not None
+        try:  # every control period: validate only what is not plainly finite
+            plain = (
+                math.isfinite(u_prev)
+                and (y_theta is None or math.isfinite(y_theta))
+                and (y_r is None or math.isfinite(y_r))
+            )
+        except TypeError:
+            plain = False
+        if not plain:
+            u_prev = finite_scalar(u_prev, "u_prev")
+            y_theta = optional_measurement(y_theta, "y_theta")
+            y_r = optional_measurement(y_r, "y_r")
         predict, self._predict_next = self._predict_next, True
-        du = u_prev - self._u_lin
         if self._fixed:
-            self._fixed_update(predict, du, readings, has_theta, has_r)
-            return self.x_hat
+            self._fixed_update(predict, u_prev, y_theta, y_r)
+            return self._publish()
         m = self._model
         if predict:
-            self._z = m.Phi @ self._z + m.Gamma * du
+            self._z[:] = m.Phi @ self._z + m.Gamma * u_prev + self._offset
             self._P = _predict(m, self._P)
-        if has_theta or has_r:
-            H, offset, rows = self._readings[has_theta, has_r]
-            y = np.array([readings[row] for row in rows]) - offset
+        if y_theta is not None or y_r is not None:
+            rows = _rows(y_theta is not None, y_r is not None)
+            H, y = m.H[rows], np.array([(y_theta, y_r)[row] for row in rows])
             gain, self._P = _correct(self._P, H, m.variances[rows])
-            self._z = self._z + gain @ (y - H @ self._z)
-        return self.x_hat
+            self._z += gain @ (y - H @ self._z)
+        return self._publish()
 
     def _fixed_update(
-        self,
-        predict: bool,
-        du: float,
-        readings: tuple[float | None, float | None],
-        has_theta: bool,
-        has_r: bool,
+        self, predict: bool, u: float, y_theta: float | None, y_r: float | None
     ) -> None:
-        """One period on the periodic steady-state gains, prediction and correction fused.
+        """One period on the periodic steady-state gains: one matrix-vector product.
 
-        With gain G and readings H: z+ = (I - G H)(Phi z + Gamma du) + G y = M z + N du + G y.
+        The phase restarts at 0 with each ultrasonic reading; the matrix for this period's
+        case (see :meth:`_fused_tables`) maps ``[z, u, y_theta, y_r, 1]`` to the next ``z``.
         """
-        m = self._model
-        self._phase = 0 if has_r else min(self._phase + 1, m.r_period_steps - 1)
-        if not (has_theta or has_r):
-            if predict:
-                self._z = m.Phi @ self._z + m.Gamma * du
-            return
-        M, N, G = self._fixed_tables[self._phase][has_theta, has_r]
-        H, offset, rows = self._readings[has_theta, has_r]
-        y = np.array([readings[row] for row in rows]) - offset
-        if predict:
-            self._z = M @ self._z + N * du + G @ y
-        else:
-            self._z = self._z + G @ (y - H @ self._z)
+        has_theta, has_r = y_theta is not None, y_r is not None
+        self._phase = 0 if has_r else min(self._phase + 1, self._last_phase)
+        v, n = self._v, len(self._z)
+        v[n] = u
+        v[n + 1] = y_theta if has_theta else 0.0
+        v[n + 2] = y_r if has_r else 0.0
+        W = self._fixed_tables[predict, self._phase, has_theta, has_r]
+        np.dot(W, v, out=self._z_spare)  # np.dot into a buffer: a third of `@`'s overhead
+        self._v, self._v_spare = self._v_spare, v
+        self._z, self._z_spare = self._z_spare, self._z

@@ -1,5 +1,7 @@
 """Full-state feedback tracking of a ball-position reference about the trim voltage."""
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -33,6 +35,7 @@ class StateFeedback(Controller):
     def __init__(self, K: ArrayLike, u0: float) -> None:
         self._K = finite_array(K, "K", (N_STATES,))
         self._u0 = finite_scalar(u0, "u0")
+        self._gains = tuple(self._K.tolist())  # Python floats: the per-period law is scalar
 
     @property
     def K(self) -> NDArray[np.float64]:
@@ -45,10 +48,26 @@ class StateFeedback(Controller):
         return self._u0
 
     def voltage(self, x: ArrayLike, r_ref: float) -> float:
-        """Return ``u0 - K (x - [0, 0, r_ref, 0])``, V, for the absolute state ``x`` (SI)."""
-        dx = state_vector(x, "x")  # a copy
-        dx[I_R] -= finite_scalar(r_ref, "r_ref")
-        return self._u0 - float(self._K @ dx)
+        """Return ``u0 - K (x - [0, 0, r_ref, 0])``, V, for the absolute state ``x`` (SI).
+
+        Runs every control period, so it computes in Python floats and validates only when
+        the result is not a finite number (any non-finite input makes it so).
+        """
+        if not (isinstance(x, np.ndarray) and x.shape == (N_STATES,) and x.dtype == np.float64):
+            x = state_vector(x, "x")
+        theta, theta_dot, r, r_dot = x.tolist()
+        k_theta, k_theta_dot, k_r, k_r_dot = self._gains
+        try:
+            u = self._u0 - (
+                k_theta * theta + k_theta_dot * theta_dot + k_r * (r - r_ref) + k_r_dot * r_dot
+            )
+            if math.isfinite(u):
+                return u
+        except TypeError:
+            pass
+        state_vector(x, "x")
+        finite_scalar(r_ref, "r_ref")
+        raise DesignError(f"the law's voltage is not finite for x={x.tolist()}, r_ref={r_ref}")
 
     def reset(self, x0: ArrayLike) -> None:
         """Do nothing: the law has no internal state."""
