@@ -219,9 +219,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     plant = _plant(args, p, d.lin if d is not None else None)
     controller = _controller(args, p, d)
 
-    def ball_off(t: float) -> None:
-        print(f"the ball left the beam at t = {t:.2f} s; the run goes on to {args.duration} s")
-
     run = simulate(
         plant,
         controller,
@@ -231,8 +228,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         noise=args.noise,
         saturation=saturation,
         seed=args.seed,
-        on_ball_off=ball_off,
     )
+    if not np.isnan(run.t_ball_off):
+        print(f"the ball left the beam at t = {run.t_ball_off:.2f} s; the run went on to the end")
     run.meta.update(
         model=args.model,
         controller=args.controller,

@@ -8,6 +8,7 @@ The simulation loop, the controllers and the plots never know which one they dri
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Protocol
 
@@ -70,6 +71,7 @@ class MujocoPlant:
         self.data = mujoco.MjData(self.model)
         self.map = StateMap(self.model, params)
         self._ctrl = self.data.ctrl  # mjData's fixed buffers: views that stay valid
+        self._step = functools.partial(mujoco.mj_step, self.model, self.data)
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counts
         self._no_warnings = bytes(self._warnings.nbytes)
 
@@ -81,7 +83,7 @@ class MujocoPlant:
     def advance(self, voltage: float, nsteps: int) -> None:
         """Hold ``voltage`` over ``nsteps`` physics steps (one C call)."""
         self._ctrl[0] = voltage
-        mujoco.mj_step(self.model, self.data, nsteps)
+        self._step(nsteps)
 
     def check(self) -> None:
         """Raise :class:`SimulationDiverged` on any MuJoCo warning or non-finite state."""

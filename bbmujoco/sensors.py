@@ -115,12 +115,13 @@ class SensorModel:
         self.config = config
         self.rng = rng
         self.half_width = 0.5 * config.ultrasonic_error_fraction * p.beam_length
+        self._quantum = config.encoder_quantum
         self.period_steps = max(config.steps(config.ultrasonic_period), 1)
         self.delay_steps = config.steps(config.ultrasonic_delay)
 
     def encoder(self, theta: float) -> float:
         """The encoder reading of gear angle ``theta``, rad."""
-        q = self.config.encoder_quantum
+        q = self._quantum
         return q * round(theta / q)
 
     def ultrasonic(self, k: int, r_history: NDArray[np.float64]) -> float | None:

@@ -10,12 +10,12 @@ in the plant or the controller.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bbmujoco.analytic import on_beam
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
 from bbmujoco.plants import MujocoPlant, Plant, steps_per
@@ -163,7 +163,6 @@ def simulate(
     saturation: float | None = None,
     seed: int = 0,
     sensors: SensorConfig | None = None,
-    on_ball_off: Callable[[float], None] | None = None,
 ) -> Run:
     """Run ``plant`` under ``controller`` from ``x0`` for ``duration`` s.
 
@@ -187,19 +186,18 @@ def simulate(
         Seed of the motor noise and the sensor errors.
     sensors : SensorConfig, optional
         Sensor timing and resolution (default: the seed's).
-    on_ball_off : callable, optional
-        Called once with the time the ball leaves the beam; the run goes on to the end.
 
     Returns
     -------
     Run
         Sampled every control period: ``t``, ``x``, ``u`` (the saturated command, noise
-        excluded), ``t_ball_off``; ``extra`` holds ``r_ref``, ``y`` (encoder and ultrasonic
+        excluded), ``t_ball_off`` (the first sample off the beam; the run goes on to the
+        end); ``extra`` holds ``r_ref``, ``y`` (encoder and ultrasonic
         readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for an
         observer, ``x_hat``. MuJoCo runs record ``meta["max_loop_gap"]``.
     """
     sensors = sensors or SensorConfig.for_params(plant.params)
-    x0 = np.asarray(x0, dtype=float)
+    x0 = np.array(x0, dtype=float)  # a copy: the run's first sample
     reference = reference or Reference.constant(float(x0[2]))
     period = sensors.control_period
     n_sub = steps_per(period, plant.timestep)
@@ -212,25 +210,22 @@ def simulate(
 
     t = np.arange(n) * period
     r_ref = reference.at(t)
-    beam_length = plant.params.beam_length
     has_estimate = hasattr(controller, "x_hat")
-    t_off, gap = math.nan, 0.0
+    gap = 0.0
     measure_gap = isinstance(plant, MujocoPlant)
 
     # the loop runs once per control period: it works on Python floats, appends to lists
-    # and builds the run's arrays at the end
+    # and leaves to numpy, after it, whatever needs no feedback (arrays, noise log, ball-off)
     schedule = HoldSchedule(n_sub, n_hold)
     noise_list, r_ref_list = w.tolist(), r_ref.tolist()
     x: list[NDArray[np.float64]] = []
     u: list[float] = []
     y: list[tuple[float, float]] = []  # encoder, ultrasonic (NaN where none arrived)
-    w_log: list[float] = []
     x_hat: list[NDArray[np.float64]] = []
     r_history: list[float] = []  # true r at each control instant, for the ultrasonic's delay
-    plant.reset(x0)
     u_prev = 0.0
     for k in range(n):
-        state = plant.state()
+        state = plant.state() if k else x0  # the plant is set up after the first command
         x.append(state)
         theta, _, r, _ = state.tolist()
         r_history.append(r)
@@ -244,32 +239,27 @@ def simulate(
         u_prev = min(max(controller.command(observation, r_ref_list[k], u_prev), -limit), limit)
         u.append(u_prev)
         if k == 0:
-            # start in the contact equilibrium under the first voltage (MuJoCo)
+            # start at x0 (MuJoCo: in the contact equilibrium under the first voltage)
             plant.reset(x0, u_prev)
         if has_estimate:
             x_hat.append(controller.x_hat)
         if measure_gap:
             gap = max(gap, plant.loop_gap())
-        if not 0.0 <= r <= beam_length and math.isnan(t_off):  # analytic.on_beam
-            t_off = float(t[k])
-            if on_ball_off is not None:
-                on_ball_off(t_off)
         if k == n - 1:
-            w_log.append(0.0)
             break
-        if noise <= 0:
-            w_log.append(0.0)
-            plant.advance(u_prev, n_sub)
-            continue
-        first, chunks = schedule.period(k)
-        w_log.append(noise_list[first + chunks[0][0]])
+        first, chunks = schedule.period(k)  # without noise: one chunk, samples all zero
         for offset, steps in chunks:
             plant.advance(u_prev + noise_list[first + offset], steps)
-    extra = {"r_ref": r_ref, "y": np.array(y), "w": np.array(w_log)}
+    x_log = np.array(x)
+    off = np.flatnonzero(~on_beam(plant.params, x_log[:, 2]))
+    w_log = w[np.arange(n) * n_sub // n_hold]  # the sample held at each control instant
+    w_log[-1] = 0.0  # nothing is held after the last sample
+    extra = {"r_ref": r_ref, "y": np.array(y), "w": w_log}
     if has_estimate:
         extra["x_hat"] = np.array(x_hat)
     meta = {"period": period, "timestep": plant.timestep, "noise": noise, "seed": seed}
     meta["saturation"] = saturation if saturation else None
     if measure_gap:
         meta["max_loop_gap"] = gap
-    return Run(t=t, x=np.array(x), u=np.array(u), t_ball_off=t_off, extra=extra, meta=meta)
+    t_off = float(t[off[0]]) if off.size else math.nan
+    return Run(t=t, x=x_log, u=np.array(u), t_ball_off=t_off, extra=extra, meta=meta)

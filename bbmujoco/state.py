@@ -102,7 +102,7 @@ class StateMap:
 
         h = 0.0
         if on_beam(self.p, r) and residual(0.0) < 0.0:
-            deep = -1e-5
+            deep = -1e-9  # the equilibrium penetration is a few nm: a tight first bracket
             while residual(deep) < 0.0:
                 deep *= 4.0
                 if deep < -0.1 * self.p.ball_radius:

@@ -426,20 +426,29 @@ class MultiRateKalman:
         # the filter runs in absolute units on the affine model z+ = Phi z + Gamma u + offset
         z_lin = self._augment @ self._x_lin
         self._offset = z_lin - m.Phi @ z_lin - m.Gamma * self._u_lin
-        # the working vector [z, u, y_theta, y_r, 1] (0 where no reading) and a spare one
-        # that the next fixed-gain product is written into; z is a view of the head
-        self._v, self._v_spare = np.zeros(n + 4), np.zeros(n + 4)
-        self._v[-1] = self._v_spare[-1] = 1.0
-        self._z, self._z_spare = self._v[:n], self._v_spare[:n]
+        # The working vector [z, u, y_theta, y_r, 1] (0 where no reading; u's slot holds the
+        # readout between updates) and a spare one that the next fixed-gain product is
+        # written into; each as (vector, view of z, view of z and the readout slot, view of
+        # the physical states).
+        self._n = n
+        self._current, self._spare = (self._buffer(n), self._buffer(n))
         self._last_phase = m.r_period_steps - 1
+        self._readout_gain = np.zeros(N_STATES)
         self._fixed_tables = self._fused_tables() if self._fixed else {}
         self.reset(self._x_lin if x0 is None else x0, P0)
+
+    @staticmethod
+    def _buffer(n: int) -> tuple[NDArray[np.float64], ...]:
+        v = np.zeros(n + 4)
+        v[-1] = 1.0
+        return v, v[:n], v[: n + 1], v[:N_STATES]
 
     def _fused_tables(self) -> dict[tuple[bool, int, bool, bool], NDArray[np.float64]]:
         """One matrix per case of a fixed-gain period, prediction and correction fused.
 
         Keyed by (predict, phase, encoder?, ultrasonic?); each maps the working vector
-        ``[z, u, y_theta, y_r, 1]`` to the next ``z``. With gain G and readings H:
+        ``[z, u, y_theta, y_r, 1]`` to the next ``z`` and, in a last row, the readout
+        ``gain . x_hat`` of it (see :meth:`set_readout`). With gain G and readings H:
         ``z+ = (I - G H)(Phi z + Gamma u + offset) + G y``; without prediction (the first
         update after a reset) ``z+ = (I - G H) z + G y``; with no reading G is zero.
         """
@@ -455,16 +464,37 @@ class MultiRateKalman:
                     G[:, rows] = gains[:, rows]
                     I_GH = eye - G @ m.H
                     for predict in (True, False):
-                        W = np.zeros((n, n + 4))
-                        W[:, n + 1 : n + 3] = G
+                        W = np.zeros((n + 1, n + 4))
+                        W[:n, n + 1 : n + 3] = G
                         if predict:
-                            W[:, :n] = I_GH @ m.Phi
-                            W[:, n] = I_GH @ m.Gamma
-                            W[:, n + 3] = I_GH @ self._offset
+                            W[:n, :n] = I_GH @ m.Phi
+                            W[:n, n] = I_GH @ m.Gamma
+                            W[:n, n + 3] = I_GH @ self._offset
                         else:
-                            W[:, :n] = I_GH
+                            W[:n, :n] = I_GH
+                        W[n] = self._readout_gain @ W[:N_STATES]
                         tables[predict, phase, has_theta, has_r] = W
         return tables
+
+    def set_readout(self, gain: ArrayLike) -> None:
+        """Have every update also compute ``gain . x_hat``, read as :attr:`readout`.
+
+        A state-feedback law needs only this product of the estimate; on fixed gains it
+        comes free, as one more row of each period's matrix.
+
+        Parameters
+        ----------
+        gain : array_like, shape (4,)
+            Weights of ``[theta, theta_dot, r, r_dot]`` (e.g. a feedback gain K).
+        """
+        self._readout_gain = finite_array(gain, "gain", (N_STATES,))
+        for W in self._fixed_tables.values():
+            W[self._n] = self._readout_gain @ W[:N_STATES]
+        self._set_readout_slot()
+
+    def _set_readout_slot(self) -> None:
+        v, _, _, x = self._current
+        v[self._n] = self._readout_gain @ x
 
     @property
     def model(self) -> MultiRateModel:
@@ -478,16 +508,13 @@ class MultiRateKalman:
 
     @property
     def x_hat(self) -> NDArray[np.float64]:
-        """Current absolute estimate of ``[theta, theta_dot, r, r_dot]``, SI units.
+        """Current absolute estimate of ``[theta, theta_dot, r, r_dot]``, SI units (a copy)."""
+        return self._current[3].copy()
 
-        A new array after each update (the filter never reads it back).
-        """
-        return self._x_hat
-
-    def _publish(self) -> NDArray[np.float64]:
-        """Set and return :attr:`x_hat` from the augmented estimate (once per update)."""
-        self._x_hat = self._z[:N_STATES].copy()  # never read back: a caller may keep it
-        return self._x_hat
+    @property
+    def readout(self) -> float:
+        """``gain . x_hat`` for the gain of :meth:`set_readout` (0 without one)."""
+        return self._current[0].item(self._n)
 
     @property
     def P(self) -> NDArray[np.float64]:
@@ -512,19 +539,30 @@ class MultiRateKalman:
             (that of a filter that has been running).
         """
         T = self._augment
-        self._z[:] = T @ state_vector(x0, "x0")
+        self._current[1][:] = T @ state_vector(x0, "x0")
         if P0 is None:
             self._P = self._steady.P_prior[0].copy()
         else:
             self._P = T @ covariance(P0, "P0", N_STATES) @ T.T
         self._predict_next = False
         self._phase = 0
-        self._publish()
+        self._set_readout_slot()
 
     def update(
         self, u_prev: float, y_theta: float | None, y_r: float | None
     ) -> NDArray[np.float64]:
+        """Advance one period, correct with this period's readings, return :attr:`x_hat`.
+
+        See :meth:`step`, which does the same without building the estimate's array.
+        """
+        self.step(u_prev, y_theta, y_r)
+        return self.x_hat
+
+    def step(self, u_prev: float, y_theta: float | None, y_r: float | None) -> None:
         """Advance one period and correct with this period's readings.
+
+        On fixed gains this is one matrix-vector product (see :meth:`_fused_tables`); the
+        phase restarts at 0 with each ultrasonic reading.
 
         Parameters
         ----------
@@ -536,11 +574,6 @@ class MultiRateKalman:
         y_r : float or None
             Ultrasonic reading delivered now (the ball position ``r_delay_steps`` periods
             ago), m, or ``None`` if none arrived.
-
-        Returns
-        -------
-        ndarray, shape (4,)
-            The absolute estimate :attr:`x_hat`.
         """
         try:  # every control period: validate only what is not plainly finite
             plain = (
@@ -555,35 +588,25 @@ class MultiRateKalman:
             y_theta = optional_measurement(y_theta, "y_theta")
             y_r = optional_measurement(y_r, "y_r")
         predict, self._predict_next = self._predict_next, True
+        has_theta, has_r = y_theta is not None, y_r is not None
+        n = self._n
         if self._fixed:
-            self._fixed_update(predict, u_prev, y_theta, y_r)
-            return self._publish()
-        m = self._model
+            self._phase = 0 if has_r else min(self._phase + 1, self._last_phase)
+            v = self._current[0]
+            v[n] = u_prev
+            v[n + 1] = y_theta if has_theta else 0.0
+            v[n + 2] = y_r if has_r else 0.0
+            W = self._fixed_tables[predict, self._phase, has_theta, has_r]
+            np.dot(W, v, out=self._spare[2])  # into a buffer: a third of `@`'s overhead
+            self._current, self._spare = self._spare, self._current
+            return
+        m, z = self._model, self._current[1]
         if predict:
-            self._z[:] = m.Phi @ self._z + m.Gamma * u_prev + self._offset
+            z[:] = m.Phi @ z + m.Gamma * u_prev + self._offset
             self._P = _predict(m, self._P)
-        if y_theta is not None or y_r is not None:
-            rows = _rows(y_theta is not None, y_r is not None)
+        if has_theta or has_r:
+            rows = _rows(has_theta, has_r)
             H, y = m.H[rows], np.array([(y_theta, y_r)[row] for row in rows])
             gain, self._P = _correct(self._P, H, m.variances[rows])
-            self._z += gain @ (y - H @ self._z)
-        return self._publish()
-
-    def _fixed_update(
-        self, predict: bool, u: float, y_theta: float | None, y_r: float | None
-    ) -> None:
-        """One period on the periodic steady-state gains: one matrix-vector product.
-
-        The phase restarts at 0 with each ultrasonic reading; the matrix for this period's
-        case (see :meth:`_fused_tables`) maps ``[z, u, y_theta, y_r, 1]`` to the next ``z``.
-        """
-        has_theta, has_r = y_theta is not None, y_r is not None
-        self._phase = 0 if has_r else min(self._phase + 1, self._last_phase)
-        v, n = self._v, len(self._z)
-        v[n] = u
-        v[n + 1] = y_theta if has_theta else 0.0
-        v[n + 2] = y_r if has_r else 0.0
-        W = self._fixed_tables[predict, self._phase, has_theta, has_r]
-        np.dot(W, v, out=self._z_spare)  # np.dot into a buffer: a third of `@`'s overhead
-        self._v, self._v_spare = self._v_spare, v
-        self._z, self._z_spare = self._z_spare, self._z
+            z += gain @ (y - H @ z)
+        self._set_readout_slot()

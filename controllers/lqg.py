@@ -25,6 +25,7 @@ class LqgController(Controller):
     def __init__(self, feedback: StateFeedback, estimator: MultiRateKalman) -> None:
         self._feedback = feedback
         self._estimator = estimator
+        estimator.set_readout(feedback.K)  # the law needs only K . x_hat
 
     @property
     def x_hat(self) -> NDArray[np.float64]:
@@ -55,9 +56,12 @@ class LqgController(Controller):
         u_applied_prev : float
             Voltage applied over the period just ended (after saturation), V.
         """
-        x_hat = self._estimator.update(u_applied_prev, measurement_theta, measurement_r)
-        return self._feedback.voltage(x_hat, r_ref)
+        return self.command(
+            Observation(None, measurement_theta, measurement_r), r_ref, u_applied_prev
+        )
 
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """Return :meth:`voltage` of the observation's readings (its true state is unused)."""
-        return self.voltage(observation.theta, observation.r, r_ref, u_applied_prev)
+        estimator = self._estimator
+        estimator.step(u_applied_prev, observation.theta, observation.r)
+        return self._feedback.from_product(estimator.readout, r_ref)

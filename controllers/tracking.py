@@ -57,17 +57,27 @@ class StateFeedback(Controller):
             x = state_vector(x, "x")
         theta, theta_dot, r, r_dot = x.tolist()
         k_theta, k_theta_dot, k_r, k_r_dot = self._gains
+        u = self.from_product(
+            k_theta * theta + k_theta_dot * theta_dot + k_r * r + k_r_dot * r_dot, r_ref
+        )
+        if not math.isfinite(u):
+            state_vector(x, "x")
+            raise DesignError(f"the law's voltage is not finite for x={x.tolist()}")
+        return u
+
+    def from_product(self, kx: float, r_ref: float) -> float:
+        """Return the law's voltage, V, given ``kx = K . x`` of the absolute state.
+
+        For an estimator that computes that product itself (``MultiRateKalman.readout``):
+        ``u0 - (K . x - K_r r_ref)``. Raises if ``r_ref`` is not a finite number.
+        """
         try:
-            u = self._u0 - (
-                k_theta * theta + k_theta_dot * theta_dot + k_r * (r - r_ref) + k_r_dot * r_dot
-            )
-            if math.isfinite(u):
-                return u
+            u = self._u0 - (kx - self._gains[I_R] * r_ref)
         except TypeError:
-            pass
-        state_vector(x, "x")
-        finite_scalar(r_ref, "r_ref")
-        raise DesignError(f"the law's voltage is not finite for x={x.tolist()}, r_ref={r_ref}")
+            u = math.nan
+        if not math.isfinite(u):
+            finite_scalar(r_ref, "r_ref")
+        return u
 
     def reset(self, x0: ArrayLike) -> None:
         """Do nothing: the law has no internal state."""
