@@ -22,13 +22,18 @@ from bbmujoco.plants import make_plant
 from bbmujoco.sim import Reference, simulate
 
 
-def _best_rate(work: Callable[[], int], repeats: int = 3) -> float:
-    """Best of ``repeats`` runs of ``work`` (which returns its step count), steps per second."""
-    best = 0.0
-    for _ in range(repeats):
-        start = time.perf_counter()
-        steps = work()
-        best = max(best, steps / (time.perf_counter() - start))
+def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, float]:
+    """Best rate of each ``work`` (which returns its step count) over ``rounds``, steps/s.
+
+    The works run in turn within each round, so a slow spell of the machine falls on all
+    of them alike rather than on whichever was being timed: the ratios stay fair.
+    """
+    best = dict.fromkeys(works, 0.0)
+    for _ in range(rounds):
+        for name, work in works.items():
+            start = time.perf_counter()
+            steps = work()
+            best[name] = max(best[name], steps / (time.perf_counter() - start))
     return best
 
 
@@ -50,10 +55,6 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     if quick:
         seconds = 2.0
     nstep = int(seconds * 1000)
-    rates: dict[str, float] = {}
-    rates["mj_step_per_s"] = _best_rate(_bare(p, "native", nstep))
-    rates["callback_motor_steps_per_s"] = _best_rate(_bare(p, "callback", nstep))
-
     plant = make_plant("mujoco", p, motor="native")
     d = design(plant, 0.5)
     lqg = d.lqg(p)  # built once: the loop resets it; the bench times the loop alone
@@ -71,15 +72,21 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         )
         return nstep
 
-    rates["closed_loop_steps_per_s"] = _best_rate(closed_loop)
-
     batch = make_batch("mujoco", p, 16 if quick else 64)
 
     def batched() -> int:
         monte_carlo(batch, d, 0.01, seed=1, runs=batch.nsim, duration=seconds, settle=0.0)
         return batch.nsim * nstep
 
-    rates["batch_steps_per_s"] = _best_rate(batched, repeats=2)
+    rates = _best_rates(
+        {
+            "mj_step_per_s": _bare(p, "native", nstep),
+            "callback_motor_steps_per_s": _bare(p, "callback", nstep),
+            "closed_loop_steps_per_s": closed_loop,
+            "batch_steps_per_s": batched,
+        },
+        rounds=5,
+    )
 
     ode = make_plant("ode", p)
     d_ode = design(ode, 0.5)
@@ -95,7 +102,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         )
         return nstep // 4
 
-    rates["ode_steps_per_s"] = _best_rate(ode_loop, repeats=2)
+    rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
     rates["render_fps"] = _render_fps(p, 30 if quick else 120)
     rates["real_time_factor"] = rates["closed_loop_steps_per_s"] * plant.timestep
     rates["closed_loop_over_mj_step"] = rates["closed_loop_steps_per_s"] / rates["mj_step_per_s"]
@@ -120,4 +127,4 @@ def _render_fps(p: BallBeamParams, frames: int) -> float:
                 replayer.frame(th, 0.5, r_ref=0.5)
             return frames
 
-        return _best_rate(work, repeats=2)
+        return _best_rates({"render_fps": work}, rounds=2)["render_fps"]

@@ -74,11 +74,13 @@ class MujocoPlant:
         self._step = functools.partial(mujoco.mj_step, self.model, self.data)
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counts
         self._no_warnings = bytes(self._warnings.nbytes)
+        self.max_loop_gap = 0.0  # m, the largest loop-closure error read since the reset
 
     def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
         """Set the minimal state (closed loop, ball at contact equilibrium) at t = 0."""
         self.map.set(self.data, x0, voltage)
         self.data.time = 0.0
+        self.max_loop_gap = self.loop_gap()
 
     def advance(self, voltage: float, nsteps: int) -> None:
         """Hold ``voltage`` over ``nsteps`` physics steps (one C call)."""
@@ -96,10 +98,14 @@ class MujocoPlant:
     def state(self) -> NDArray[np.float64]:
         """The minimal state read back from qpos/qvel; raises if MuJoCo warned since reset.
 
-        The warning check runs here, once per read (once per control period), rather than
-        after every physics chunk: it is the loop's cheapest place for it.
+        Each read is also a health check, once per control period rather than after every
+        physics chunk (the loop's cheapest place for it): MuJoCo's warnings, and the loop
+        closure, whose largest error since the reset is kept in :attr:`max_loop_gap` (m).
         """
         self.check()
+        gap = self.loop_gap()
+        if gap > self.max_loop_gap:
+            self.max_loop_gap = gap
         return self.map.get(self.data)
 
     def loop_gap(self) -> float:

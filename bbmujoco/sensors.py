@@ -15,6 +15,7 @@ variances times the sampling period: Sv = diag(q^2/12 * T_enc, width^2/12 * T_us
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -119,19 +120,18 @@ class SensorModel:
         self.period_steps = max(config.steps(config.ultrasonic_period), 1)
         self.delay_steps = config.steps(config.ultrasonic_delay)
 
-    def encoder(self, theta: float) -> float:
-        """The encoder reading of gear angle ``theta``, rad."""
-        q = self._quantum
-        return q * round(theta / q)
+    def read(self, k: int, theta: float, r_history: Sequence[float]) -> tuple[float, float | None]:
+        """The readings at control step ``k``: encoder (rad) and ultrasonic (m, or None).
 
-    def ultrasonic(self, k: int, r_history: NDArray[np.float64]) -> float | None:
-        """The reading delivered at control step ``k`` (None between samples), m.
-
-        ``r_history[j]`` is the true r at step j (j <= k); before the run it is r at step 0.
+        The encoder reads gear angle ``theta``; the ultrasonic delivers a reading only every
+        ``period_steps`` steps, of ``r_history[k - delay_steps]``: ``r_history[j]`` is the
+        true r at step j (j <= k), and before the run it is r at step 0.
         """
+        q = self._quantum
+        encoder = q * round(theta / q)
         if k % self.period_steps:
-            return None
+            return encoder, None
         r_seen = r_history[max(k - self.delay_steps, 0)]
         noisy = r_seen + self.rng.uniform(-self.half_width, self.half_width)
         res = self.config.ultrasonic_resolution
-        return res * round(noisy / res) if res > 0 else noisy
+        return encoder, res * round(noisy / res) if res > 0 else noisy

@@ -211,8 +211,6 @@ def simulate(
     t = np.arange(n) * period
     r_ref = reference.at(t)
     has_estimate = hasattr(controller, "x_hat")
-    gap = 0.0
-    measure_gap = isinstance(plant, MujocoPlant)
 
     # the loop runs once per control period: it works on Python floats, appends to lists
     # and leaves to numpy, after it, whatever needs no feedback (arrays, noise log, ball-off)
@@ -229,8 +227,7 @@ def simulate(
         x.append(state)
         theta, _, r, _ = state.tolist()
         r_history.append(r)
-        theta_reading = sensor.encoder(theta)
-        r_reading = sensor.ultrasonic(k, r_history)
+        theta_reading, r_reading = sensor.read(k, theta, r_history)
         y.append((theta_reading, math.nan if r_reading is None else r_reading))
         if k == 0:
             # what a rig knows at start: its first readings, and that it starts at rest
@@ -243,8 +240,6 @@ def simulate(
             plant.reset(x0, u_prev)
         if has_estimate:
             x_hat.append(controller.x_hat)
-        if measure_gap:
-            gap = max(gap, plant.loop_gap())
         if k == n - 1:
             break
         first, chunks = schedule.period(k)  # without noise: one chunk, samples all zero
@@ -259,7 +254,7 @@ def simulate(
         extra["x_hat"] = np.array(x_hat)
     meta = {"period": period, "timestep": plant.timestep, "noise": noise, "seed": seed}
     meta["saturation"] = saturation if saturation else None
-    if measure_gap:
-        meta["max_loop_gap"] = gap
+    if isinstance(plant, MujocoPlant):
+        meta["max_loop_gap"] = plant.max_loop_gap
     t_off = float(t[off[0]]) if off.size else math.nan
     return Run(t=t, x=x_log, u=np.array(u), t_ball_off=t_off, extra=extra, meta=meta)

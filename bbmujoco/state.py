@@ -38,6 +38,17 @@ class StateMap:
         self.m = m
         self.p = p
         self.idx = Indices.of(m)
+        i = self.idx  # get()'s addresses as one tuple: a single unpacking per read
+        self._read = (
+            i.beam,
+            i.beam_dof,
+            i.ball_x,
+            i.ball_z,
+            i.ball_x_dof,
+            i.ball_z_dof,
+            i.gear,
+            i.gear_dof,
+        )
 
     # --- writing ---------------------------------------------------------------------
     def _set_linkage(self, d: mujoco.MjData, theta: float, theta_dot: float) -> kin.Linkage:
@@ -117,18 +128,18 @@ class StateMap:
     # --- reading ---------------------------------------------------------------------
     def get(self, d: mujoco.MjData) -> NDArray[np.float64]:
         """Read the minimal state ``[theta, theta_dot, r, r_dot]`` from ``d``."""
-        i = self.idx
+        beam, beam_dof, ball_x, ball_z, ball_x_dof, ball_z_dof, gear, gear_dof = self._read
         q, v = d.qpos.tolist(), d.qvel.tolist()  # Python floats: cheap scalar arithmetic
         return np.array(
             _project(
-                q[i.beam],
-                v[i.beam_dof],
-                q[i.ball_x],
-                q[i.ball_z],
-                v[i.ball_x_dof],
-                v[i.ball_z_dof],
-                q[i.gear],
-                v[i.gear_dof],
+                q[beam],
+                v[beam_dof],
+                q[ball_x],
+                q[ball_z],
+                v[ball_x_dof],
+                v[ball_z_dof],
+                q[gear],
+                v[gear_dof],
                 math.cos,
                 math.sin,
             )

@@ -24,11 +24,24 @@ DELAY, PERIOD = 11, 10
 K = design_lqr(SEED_A, SEED_B, (1, 0, 4, 0), 0.1).K
 
 
-def _lqg():
-    estimator = MultiRateKalman(
-        SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, DELAY, x_lin=X_LIN, u_lin=SEED_U0
+def _estimator(fixed_gains=False):
+    return MultiRateKalman(
+        SEED_A,
+        SEED_B,
+        DT,
+        SW,
+        VAR_THETA,
+        VAR_R,
+        PERIOD,
+        DELAY,
+        x_lin=X_LIN,
+        u_lin=SEED_U0,
+        fixed_gains=fixed_gains,
     )
-    return LqgController(StateFeedback(K, SEED_U0), estimator)
+
+
+def _lqg(fixed_gains=False):
+    return LqgController(StateFeedback(K, SEED_U0), _estimator(fixed_gains))
 
 
 def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
@@ -114,3 +127,28 @@ def test_estimator_needs_the_voltage_actually_applied():
         assert np.sum(saturated) >= 10
         rms[report] = np.sqrt(np.mean((estimates - states)[saturated, 1] ** 2))
     assert rms["applied"] < 0.5 * rms["commanded"]
+
+
+@pytest.mark.parametrize("fixed_gains", [False, True])
+def test_lqg_voltage_is_the_law_applied_to_the_estimate(fixed_gains):
+    """The filter's readout K . x_hat (one more row of its product) is the law's product."""
+    law = StateFeedback(K, SEED_U0)
+    _, volts, estimates = _run(_lqg(fixed_gains), 300, 0.8, np.random.default_rng(7))
+    expected = [law.voltage(estimate, 0.8) for estimate in estimates]
+    np.testing.assert_allclose(volts, expected, rtol=0, atol=1e-12)
+
+
+def test_readout_and_law_inputs_are_checked():
+    estimator = _estimator(fixed_gains=True)
+    assert estimator.readout == 0.0
+    estimator.set_readout(K)
+    assert estimator.readout == pytest.approx(K @ X_LIN, rel=1e-14)
+    with pytest.raises(DesignError, match=r"gain must have shape \(4,\), got \(2,\)"):
+        estimator.set_readout([1.0, 2.0])
+    law = StateFeedback(K, SEED_U0)
+    with pytest.raises(DesignError, match="r_ref must be a finite number, got nan"):
+        law.from_product(0.0, float("nan"))
+    with pytest.raises(DesignError, match="r_ref must be a finite number, got 'a'"):
+        law.voltage(X_LIN, "a")
+    with pytest.raises(DesignError, match="x must have finite entries"):
+        law.voltage(np.array([0.0, np.inf, 0.5, 0.0]), 0.6)
