@@ -67,7 +67,7 @@ class StateMap:
     ) -> None:
         """Ball centre at ``r`` along the beam and ``h`` normal to its centre path (m).
 
-        Scalar arithmetic: the contact-equilibrium search calls this a few dozen times.
+        Scalar arithmetic: the contact-equilibrium search calls this about ten times.
         """
         i = self.idx
         ca, sa = math.cos(alpha), math.sin(alpha)  # e_t = (ca, sa), e_n = (-sa, ca)
