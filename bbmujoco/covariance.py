@@ -18,15 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import ndtri
 
 from bbmujoco.batch import BatchPlant
 from bbmujoco.design import Design
 from bbmujoco.params import BallBeamParams
+from bbmujoco.plants import steps_per
 from bbmujoco.sensors import CONTROL_PERIOD, NOISE_HOLD, motor_noise_intensity
 from bbmujoco.sim import HoldSchedule, noise_samples
 from controllers import lyapunov_covariance, sampled_covariance
 
-Z_95 = 1.959963984540054  # two-sided 95 % normal quantile
+Z_95 = float(ndtri(0.975))  # two-sided 95 % normal quantile
 
 
 @dataclass(frozen=True)
@@ -105,8 +107,8 @@ def monte_carlo(
     current control period; the statistics then cover the waves that finished.
     """
     p = batch.params
-    n_sub = round(period / batch.timestep)
-    n_hold = round(NOISE_HOLD / batch.timestep)
+    n_sub = steps_per(period, batch.timestep)
+    n_hold = steps_per(NOISE_HOLD, batch.timestep)
     n = int(math.floor(duration / period + 1e-9))
     first = int(math.ceil(settle / period - 1e-9))
     if not 0 <= first < n:
@@ -139,8 +141,9 @@ def monte_carlo(
                     first_moment += dx
                     uw = u[:wave]
                     wave_u += (uw.sum(), uw @ uw, np.count_nonzero(np.abs(uw) >= limit), wave)
-                for i, steps in schedule.chunks(k):
-                    batch.advance(u + w[:, i], steps)
+                sample, chunks = schedule.period(k)
+                for offset, steps in chunks:
+                    batch.advance(u + w[:, sample + offset], steps)
                 if progress is not None:
                     progress((done + wave * (k + 1) / n) / runs)
             moments.extend(second[:wave] / (n - first))

@@ -136,11 +136,6 @@ class HoldSchedule:
         cycles, phase = divmod(k, self.cycle)
         return cycles * self.samples_per_cycle, self._patterns[phase]
 
-    def chunks(self, k: int) -> list[tuple[int, int]]:
-        """``(noise sample index, steps)`` pairs covering control period ``k``."""
-        first, pattern = self.period(k)
-        return [(first + offset, steps) for offset, steps in pattern]
-
 
 def noise_samples(
     p: BallBeamParams, fraction: float, n_samples: int, rng: np.random.Generator

@@ -50,19 +50,15 @@ class StateFeedback(Controller):
     def voltage(self, x: ArrayLike, r_ref: float) -> float:
         """Return ``u0 - K (x - [0, 0, r_ref, 0])``, V, for the absolute state ``x`` (SI).
 
-        Runs every control period, so it computes in Python floats and validates only when
-        the result is not a finite number (any non-finite input makes it so).
+        Runs every control period, so it computes in Python floats.
         """
-        if not (isinstance(x, np.ndarray) and x.shape == (N_STATES,) and x.dtype == np.float64):
-            x = state_vector(x, "x")
-        theta, theta_dot, r, r_dot = x.tolist()
+        theta, theta_dot, r, r_dot = state_vector(x, "x").tolist()
         k_theta, k_theta_dot, k_r, k_r_dot = self._gains
         u = self.from_product(
             k_theta * theta + k_theta_dot * theta_dot + k_r * r + k_r_dot * r_dot, r_ref
         )
         if not math.isfinite(u):
-            state_vector(x, "x")
-            raise DesignError(f"the law's voltage is not finite for x={x.tolist()}")
+            raise DesignError(f"the law's voltage overflows for x={[theta, theta_dot, r, r_dot]}")
         return u
 
     def from_product(self, kx: float, r_ref: float) -> float:

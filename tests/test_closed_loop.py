@@ -7,7 +7,7 @@ from seed_reference import SEED_K, SEED_KO
 from bbmujoco.design import design
 from bbmujoco.experiments import by_id
 from bbmujoco.plants import LinearPlant, make_plant
-from bbmujoco.sim import Reference, simulate
+from bbmujoco.sim import HoldSchedule, Reference, simulate
 from controllers import StateFeedback, design_dlqr
 
 
@@ -162,3 +162,16 @@ def test_e7_small_rho_drives_the_gear_past_top_dead_centre(params):
 def test_e9_rho_is_limited_to_0_1_by_the_4v_motor(params):
     out = by_id("E9").measure(params, "ode", True)
     assert out.values["max_V_rho0.1"] <= params.rated_voltage < out.values["max_V_rho0.01"]
+
+
+@pytest.mark.parametrize("n_sub, n_hold", [(10, 6), (10, 10), (10, 4), (7, 3), (10, 20)])
+def test_hold_schedule_splits_each_period_at_the_noise_boundaries(n_sub, n_hold):
+    """Expanded step by step, period k's chunks hold sample j // n_hold at step j, each chunk
+    one sample: the fewest mj_step calls that follow the held noise exactly."""
+    schedule = HoldSchedule(n_sub, n_hold)
+    for k in range(4 * schedule.cycle + 1):
+        first, chunks = schedule.period(k)
+        per_step = [first + offset for offset, steps in chunks for _ in range(steps)]
+        assert per_step == [j // n_hold for j in range(k * n_sub, (k + 1) * n_sub)]
+        samples = [offset for offset, _ in chunks]
+        assert len(set(samples)) == len(samples)
