@@ -54,8 +54,8 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     """Measure every rate; ``seconds`` of simulated time per closed-loop measurement."""
     if quick:
         seconds = 2.0
-    nstep = int(seconds * 1000)
     plant = make_plant("mujoco", p, motor="native")
+    nstep = round(seconds / plant.timestep)
     d = design(plant, 0.5)
     lqg = d.lqg(p)  # built once: the loop resets it; the bench times the loop alone
 
@@ -90,17 +90,18 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
 
     ode = make_plant("ode", p)
     d_ode = design(ode, 0.5)
+    ode_seconds = seconds / 4  # RK4 in Python: a shorter run
 
     def ode_loop() -> int:
         simulate(
             ode,
             d_ode.state_feedback(),
             [0.0, 0.0, 0.5, 0.0],
-            seconds / 4,
+            ode_seconds,
             reference=Reference.constant(0.6),
             saturation=4.0,
         )
-        return nstep // 4
+        return round(ode_seconds / ode.timestep)
 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
     rates["render_fps"] = _render_fps(p, 30 if quick else 120)

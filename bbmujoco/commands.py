@@ -136,7 +136,8 @@ def _check_dt(dt: float, noise: float) -> None:
     grid = math.gcd(*(round(1e6 * t) for t in periods)) / 1e6  # s
     n = round(grid / dt)
     if not (MIN_DT <= dt <= grid and math.isclose(n * dt, grid, rel_tol=1e-9)):
-        what = "the 10 ms control period and the 6 ms noise hold" if noise > 0 else "10 ms"
+        control, hold = f"{1e3 * SAMPLE_PERIOD:g} ms", f"{1e3 * NOISE_HOLD:g} ms"
+        what = f"the {control} control period and the {hold} noise hold" if noise > 0 else control
         raise UserError(
             f"--dt must be at least {MIN_DT:g} s and divide {grid:g} s ({what}); got {dt}"
         )
@@ -433,7 +434,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     """Continuous-time A, B (and C) about the trimmed point at ``--r``."""
     p = load_params(args.params)
     lin = linearize(_nonlinear_plant(args, p, args.model), args.r)
-    ev = [[float(e.real), float(e.imag)] for e in lin.eigenvalues]
+    ev = eigen_pairs(lin.eigenvalues)
     if args.json:
         doc = _trim_json(args.model, lin.r, lin.u0, lin.x0)
         doc.update(A=lin.A.tolist(), B=lin.B.tolist(), C=lin.C.tolist(), eigenvalues=ev)

@@ -117,7 +117,7 @@ def monte_carlo(
     schedule = HoldSchedule(n_sub, n_hold)
     K, u0, x0 = d.lqr.K, d.lin.u0, d.lin.x0
     children = np.random.default_rng(seed).spawn(runs)
-    n_noise = n * n_sub // n_hold + 2
+    n_noise = schedule.samples_for(n)
     moments: list[NDArray[np.float64]] = []
     means: list[NDArray[np.float64]] = []
     u_stats = np.zeros(4)  # sum u, sum u^2, saturated count, count (finished waves)

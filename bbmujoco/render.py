@@ -120,9 +120,7 @@ class Replayer:
     def set_pose(self, theta: float, ball: NDArray[np.float64], r_ref: float) -> None:
         """Pose the linkage at gear angle ``theta``, the ball centre at ``ball`` (x, z)."""
         d, i = self.data, self.map.idx
-        lk = kin.exact(self.p, theta)
-        d.qpos[i.beam], d.qpos[i.gear] = lk.alpha, theta
-        d.qpos[i.lever] = -(lk.beta + theta)
+        self.map.set_linkage(d, theta, 0.0)
         d.qpos[i.ball_x], d.qpos[i.ball_z] = ball
         marker_z = -(self.p.ball_radius + 2 * BEAM_HALF_THICKNESS) - 0.012
         d.mocap_pos[self._marker] = [r_ref if math.isfinite(r_ref) else -10.0, 0.0, marker_z]

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from bbmujoco.errors import UserError
 from bbmujoco.params import BallBeamParams
-from controllers import ENCODER_QUANTUM
+from controllers import ENCODER_QUANTUM, quantization_variance
 
 #: The control period and the encoder's sampling period, s (100 Hz).
 CONTROL_PERIOD = 0.01
@@ -72,11 +72,11 @@ class SensorConfig:
 
     def encoder_variance(self) -> float:
         """Variance of one encoder reading, rad^2 (uniform over a count)."""
-        return self.encoder_quantum**2 / 12.0
+        return quantization_variance(self.encoder_quantum)
 
     def ultrasonic_variance(self, p: BallBeamParams) -> float:
         """Variance of one ultrasonic reading, m^2 (uniform error; the seed's 8.3e-6)."""
-        return (self.ultrasonic_error_fraction * p.beam_length) ** 2 / 12.0
+        return quantization_variance(self.ultrasonic_error_fraction * p.beam_length)
 
     def intensities(self, p: BallBeamParams) -> NDArray[np.float64]:
         """White-noise intensities [encoder, ultrasonic] for a continuous observer."""

@@ -115,6 +115,7 @@ class HoldSchedule:
     """
 
     def __init__(self, n_sub: int, n_hold: int) -> None:
+        self.n_sub, self.n_hold = n_sub, n_hold
         self.cycle = math.lcm(n_sub, n_hold) // n_sub  # control periods per cycle
         self.samples_per_cycle = self.cycle * n_sub // n_hold
         patterns = []
@@ -135,6 +136,14 @@ class HoldSchedule:
         """
         cycles, phase = divmod(k, self.cycle)
         return cycles * self.samples_per_cycle, self._patterns[phase]
+
+    def samples_for(self, periods: int) -> int:
+        """How many noise samples ``periods`` whole control periods hold."""
+        return (periods * self.n_sub - 1) // self.n_hold + 1
+
+    def held(self, periods: int) -> NDArray[np.int64]:
+        """Index of the noise sample held at the start of each of ``periods`` periods."""
+        return np.arange(periods) * self.n_sub // self.n_hold
 
 
 def noise_samples(
@@ -199,7 +208,8 @@ def simulate(
     n_hold = steps_per(NOISE_HOLD, plant.timestep) if noise > 0 else n_sub
     n = int(math.floor(duration / period + 1e-9)) + 1
     noise_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
-    w = noise_samples(plant.params, noise, n * n_sub // n_hold + 2, noise_rng)
+    schedule = HoldSchedule(n_sub, n_hold)
+    w = noise_samples(plant.params, noise, schedule.samples_for(n), noise_rng)
     sensor = SensorModel(plant.params, sensors, sensor_rng)
     limit = saturation if saturation else math.inf
 
@@ -209,7 +219,6 @@ def simulate(
 
     # the loop runs once per control period: it works on Python floats, appends to lists
     # and leaves to numpy, after it, whatever needs no feedback (arrays, noise log, ball-off)
-    schedule = HoldSchedule(n_sub, n_hold)
     noise_list, r_ref_list = w.tolist(), r_ref.tolist()
     x: list[NDArray[np.float64]] = []
     u: list[float] = []
@@ -242,7 +251,7 @@ def simulate(
             plant.advance(u_prev + noise_list[first + offset], steps)
     x_log = np.array(x)
     off = np.flatnonzero(~on_beam(plant.params, x_log[:, 2]))
-    w_log = w[np.arange(n) * n_sub // n_hold]  # the sample held at each control instant
+    w_log = w[schedule.held(n)]  # the sample held at each control instant
     w_log[-1] = 0.0  # nothing is held after the last sample
     extra = {"r_ref": r_ref, "y": np.array(y), "w": w_log}
     if has_estimate:

@@ -38,7 +38,7 @@ class StateMap:
         self.m = m
         self.p = p
         self.idx = Indices.of(m)
-        i = self.idx  # get()'s addresses as one tuple: a single unpacking per read
+        i = self.idx  # the addresses get() and minimal() read, in _project's order
         self._read = (
             i.beam,
             i.beam_dof,
@@ -51,7 +51,8 @@ class StateMap:
         )
 
     # --- writing ---------------------------------------------------------------------
-    def _set_linkage(self, d: mujoco.MjData, theta: float, theta_dot: float) -> kin.Linkage:
+    def set_linkage(self, d: mujoco.MjData, theta: float, theta_dot: float) -> kin.Linkage:
+        """Close the four-bar exactly at gear angle ``theta`` (rad), rate ``theta_dot``."""
         lk = kin.exact(self.p, theta)
         i = self.idx
         d.qpos[i.beam] = lk.alpha
@@ -103,7 +104,7 @@ class StateMap:
         theta, theta_dot, r, r_dot = (float(v) for v in np.asarray(x, dtype=float))
         mujoco.mj_resetData(self.m, d)
         d.ctrl[0] = voltage
-        lk = self._set_linkage(d, theta, theta_dot)
+        lk = self.set_linkage(d, theta, theta_dot)
         alpha, alpha_dot = float(lk.alpha), float(lk.dalpha * theta_dot)
 
         def residual(h: float) -> float:
@@ -147,17 +148,17 @@ class StateMap:
 
     def minimal(self, qpos: ArrayLike, qvel: ArrayLike) -> NDArray[np.float64]:
         """Minimal states from qpos (..., nq) and qvel (..., nv): shape (..., 4), vectorized."""
-        i = self.idx
+        beam, beam_dof, ball_x, ball_z, ball_x_dof, ball_z_dof, gear, gear_dof = self._read
         q, v = np.asarray(qpos), np.asarray(qvel)
         columns = _project(
-            q[..., i.beam],
-            v[..., i.beam_dof],
-            q[..., i.ball_x],
-            q[..., i.ball_z],
-            v[..., i.ball_x_dof],
-            v[..., i.ball_z_dof],
-            q[..., i.gear],
-            v[..., i.gear_dof],
+            q[..., beam],
+            v[..., beam_dof],
+            q[..., ball_x],
+            q[..., ball_z],
+            v[..., ball_x_dof],
+            v[..., ball_z_dof],
+            q[..., gear],
+            v[..., gear_dof],
             np.cos,
             np.sin,
         )

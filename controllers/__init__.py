@@ -23,7 +23,7 @@ from controllers.kalman import (
 )
 from controllers.lqg import LqgController
 from controllers.lqr import LqrDesign, design_dlqr, design_lqr, lqr_weights
-from controllers.tracking import StateFeedback, reference_state
+from controllers.tracking import StateFeedback
 
 __all__ = [
     "C_MEASURED",
@@ -48,7 +48,6 @@ __all__ = [
     "multirate_model",
     "periodic_kalman_gains",
     "quantization_variance",
-    "reference_state",
     "sampled_cost",
     "sampled_covariance",
     "zoh",

@@ -346,9 +346,9 @@ class MultiRateKalman:
 
     Runs in absolute units on the linear model about the operating point ``(x_lin, u_lin)``,
     written as the affine model ``z+ = Phi z + Gamma u + offset``: it takes absolute readings
-    and voltages and returns absolute estimates. Each
-    :meth:`update` is one control period: predict over the period just ended with the
-    voltage that was applied during it, then correct with whichever readings arrived. Which
+    and voltages and returns absolute estimates. Each :meth:`step` (or :meth:`update`) is
+    one control period: predict over the period just ended with the voltage that was
+    applied during it, then correct with whichever readings arrived. Which
     periods deliver an ultrasonic reading is decided by the caller (the sensor model); the
     reading delivered at step ``k`` must be the ball position at step
     ``k - r_delay_steps``.
@@ -452,13 +452,12 @@ class MultiRateKalman:
         ``z+ = (I - G H)(Phi z + Gamma u + offset) + G y``; without prediction (the first
         update after a reset) ``z+ = (I - G H) z + G y``; with no reading G is zero.
         """
-        m = self._model
-        n = len(m.Phi)
+        m, n = self._model, self._n
         eye = np.eye(n)
         tables = {}
         for phase, gains in enumerate(self._steady.gains):
             for has_theta in (True, False):
-                for has_r in (True, False):
+                for has_r in (True, False) if phase == 0 else (False,):  # r restarts phase 0
                     rows = _rows(has_theta, has_r)
                     G = np.zeros((n, 2))
                     G[:, rows] = gains[:, rows]
@@ -536,14 +535,15 @@ class MultiRateKalman:
             Absolute state estimate, SI units.
         P0 : array_like, shape (4, 4), optional
             Its error covariance; by default the periodic steady-state prior at phase 0
-            (that of a filter that has been running).
+            (that of a filter that has been running). A fixed-gain filter does not use it:
+            its gains are the steady state's whatever the start.
         """
         T = self._augment
         self._current[1][:] = T @ state_vector(x0, "x0")
-        if P0 is None:
-            self._P = self._steady.P_prior[0].copy()
-        else:
+        if P0 is not None:
             self._P = T @ covariance(P0, "P0", N_STATES) @ T.T
+        elif not self._fixed:
+            self._P = self._steady.P_prior[0].copy()
         self._predict_next = False
         self._phase = 0
         self._set_readout_slot()

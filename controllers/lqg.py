@@ -36,32 +36,12 @@ class LqgController(Controller):
         """Restart the estimator from ``x0`` (covariance ``P0``); see ``MultiRateKalman.reset``."""
         self._estimator.reset(x0, P0)
 
-    def voltage(
-        self,
-        measurement_theta: float | None,
-        measurement_r: float | None,
-        r_ref: float,
-        u_applied_prev: float,
-    ) -> float:
-        """Update the estimate with this period's readings and return the voltage, V.
-
-        Parameters
-        ----------
-        measurement_theta : float or None
-            Encoder reading now, rad, or ``None``.
-        measurement_r : float or None
-            Ultrasonic reading delivered now (delayed by the sensor), m, or ``None``.
-        r_ref : float
-            Ball-position reference, m.
-        u_applied_prev : float
-            Voltage applied over the period just ended (after saturation), V.
-        """
-        return self.command(
-            Observation(None, measurement_theta, measurement_r), r_ref, u_applied_prev
-        )
-
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
-        """Return :meth:`voltage` of the observation's readings (its true state is unused)."""
+        """Update the estimate with the observation's readings and return the voltage, V.
+
+        Its true state is unused; ``u_applied_prev`` is the voltage applied over the period
+        just ended (after saturation), which the estimator predicts with.
+        """
         estimator = self._estimator
         estimator.step(u_applied_prev, observation.theta, observation.r)
         return self._feedback.from_product(estimator.readout, r_ref)

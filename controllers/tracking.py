@@ -10,13 +10,6 @@ from controllers.errors import DesignError
 from controllers.validation import I_R, N_STATES, finite_array, finite_scalar, state_vector
 
 
-def reference_state(r_ref: float) -> NDArray[np.float64]:
-    """Return the reference state ``[0, 0, r_ref, 0]`` for a ball reference ``r_ref``, m."""
-    x_ref = np.zeros(N_STATES)
-    x_ref[I_R] = finite_scalar(r_ref, "r_ref")
-    return x_ref
-
-
 class StateFeedback(Controller):
     """The law ``u = u0 - K (x - x_ref)`` with ``x_ref = [0, 0, r_ref, 0]``.
 

@@ -169,9 +169,13 @@ def test_hold_schedule_splits_each_period_at_the_noise_boundaries(n_sub, n_hold)
     """Expanded step by step, period k's chunks hold sample j // n_hold at step j, each chunk
     one sample: the fewest mj_step calls that follow the held noise exactly."""
     schedule = HoldSchedule(n_sub, n_hold)
+    used = -1
     for k in range(4 * schedule.cycle + 1):
         first, chunks = schedule.period(k)
         per_step = [first + offset for offset, steps in chunks for _ in range(steps)]
         assert per_step == [j // n_hold for j in range(k * n_sub, (k + 1) * n_sub)]
         samples = [offset for offset, _ in chunks]
         assert len(set(samples)) == len(samples)
+        assert schedule.held(k + 1)[k] == per_step[0]
+        used = per_step[-1]
+        assert schedule.samples_for(k + 1) == used + 1  # exactly the samples held so far

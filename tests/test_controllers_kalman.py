@@ -174,13 +174,15 @@ def test_modelling_the_ultrasonic_delay_reduces_the_r_error():
     assert rms[DELAY] < 0.3 * rms[0]
 
 
-def test_operating_point_shifts_inputs_and_estimates():
+@pytest.mark.parametrize("fixed_gains", [False, True])
+def test_operating_point_shifts_inputs_and_estimates(fixed_gains):
+    """The affine offset of the absolute-unit filter (a column of each fused fixed-gain
+    matrix) turns it into the deviation filter shifted by the operating point."""
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(3), 300, lambda _t: 0.1)
     x_lin, u_lin = np.array([0.0, 0.0, 0.5, 0.0]), 0.68772
-    plain = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
-    shifted = MultiRateKalman(
-        SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, x_lin=x_lin, u_lin=u_lin
-    )
+    common = (SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
+    plain = MultiRateKalman(*common, fixed_gains=fixed_gains)
+    shifted = MultiRateKalman(*common, x_lin=x_lin, u_lin=u_lin, fixed_gains=fixed_gains)
     deviation, _ = _filter(plain, volts, y_theta, y_r)
     absolute, _ = _filter(shifted, volts, y_theta, y_r, x_lin, u_lin)
     np.testing.assert_allclose(absolute - x_lin, deviation, atol=1e-12)
