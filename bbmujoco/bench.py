@@ -18,7 +18,7 @@ from bbmujoco.covariance import monte_carlo
 from bbmujoco.design import design
 from bbmujoco.operating_point import trim
 from bbmujoco.params import BallBeamParams
-from bbmujoco.plants import make_plant
+from bbmujoco.plants import MujocoPlant, make_plant
 from bbmujoco.sim import Reference, simulate
 
 
@@ -37,8 +37,8 @@ def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, f
     return best
 
 
-def _bare(p: BallBeamParams, motor: str, nstep: int) -> Callable[[], int]:
-    plant = make_plant("mujoco", p, motor=motor)
+def _bare(plant: MujocoPlant, nstep: int) -> Callable[[], int]:
+    """Bare stepping in C of ``plant`` from its trim at r = 0.5 m."""
     op = trim(plant, 0.5)
     m, d = plant.model, plant.data
 
@@ -80,8 +80,9 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
 
     rates = _best_rates(
         {
-            "mj_step_per_s": _bare(p, "native", nstep),
-            "callback_motor_steps_per_s": _bare(p, "callback", nstep),
+            # the closed loop's own plant: the same mjData, so layout luck is shared
+            "mj_step_per_s": _bare(plant, nstep),
+            "callback_motor_steps_per_s": _bare(MujocoPlant(p, motor="callback"), nstep),
             "closed_loop_steps_per_s": closed_loop,
             "batch_steps_per_s": batched,
         },
