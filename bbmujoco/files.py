@@ -13,6 +13,46 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from bbmujoco.errors import OutputPathError
+
+
+def probe_folder(folder: Path) -> None:
+    """Check that a new file can be written in ``folder`` by creating and removing one.
+
+    ``os.access`` says yes for root almost anywhere, and for folders such as ``/proc`` that
+    accept no new file; only trying tells.
+
+    Raises
+    ------
+    OutputPathError
+        If the folder is missing or takes no new file.
+    """
+    if not folder.is_dir():
+        raise OutputPathError(f"output folder {str(folder)!r} does not exist")
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".bbmujoco-probe-")
+    except OSError as exc:
+        raise OutputPathError(
+            f"output folder {str(folder)!r} takes no new file ({exc.strerror})"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
+
+
+def check_output_file(path: str | Path) -> Path:
+    """Check, before any work, that the file ``path`` can be written; return it as a Path.
+
+    Raises
+    ------
+    OutputPathError
+        If ``path`` is a folder, or its folder is missing or takes no new file.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise OutputPathError(f"output path {str(p)!r} is a folder; give a file name")
+    probe_folder(p.parent)
+    return p
+
 
 def _umask() -> int:
     mask = os.umask(0)

@@ -1,5 +1,12 @@
 """Control theory for the ball and beam: LQR, Kalman estimation, LQG, noise covariance.
 
+Modules: :mod:`~controllers.base` (the controller protocol), :mod:`~controllers.lqr`,
+:mod:`~controllers.tracking` (state feedback), :mod:`~controllers.lqe` (the continuous
+observer), :mod:`~controllers.multirate` (the rig's multi-rate model and filter steady
+state), :mod:`~controllers.multirate_filter` (the filters' common base),
+:mod:`~controllers.kalman_filter` and :mod:`~controllers.fixed_gain_kalman` (the two
+filters), :mod:`~controllers.lqg` (output feedback), :mod:`~controllers.covariance`.
+
 Pure numpy / scipy / python-control; never imports mujoco. State
 ``x = [theta, theta_dot, r, r_dot]`` (rad, rad/s, m, m/s), input ``u`` = motor voltage (V),
 measured outputs ``y = [theta, r]``. Bad design input raises :class:`DesignError`.
@@ -9,20 +16,24 @@ from controllers.base import Controller, Observation
 from controllers.covariance import SampledCovariance, lyapunov_covariance, sampled_covariance
 from controllers.discretize import gramian_integral, sampled_cost, zoh
 from controllers.errors import DesignError
-from controllers.kalman import (
+from controllers.fixed_gain_kalman import FixedGainKalman
+from controllers.kalman_filter import MultiRateKalman
+from controllers.lqe import (
     C_MEASURED,
     ENCODER_QUANTUM,
-    MultiRateKalman,
-    MultiRateModel,
     ObserverDesign,
-    PeriodicKalmanGains,
     design_lqe,
-    multirate_model,
-    periodic_kalman_gains,
     quantization_variance,
 )
 from controllers.lqg import LqgController
 from controllers.lqr import LqrDesign, design_dlqr, design_lqr, lqr_weights
+from controllers.multirate import (
+    MultiRateModel,
+    PeriodicKalmanGains,
+    multirate_model,
+    periodic_kalman_gains,
+)
+from controllers.multirate_filter import MultiRateEstimator
 from controllers.tracking import StateFeedback
 
 __all__ = [
@@ -30,8 +41,10 @@ __all__ = [
     "ENCODER_QUANTUM",
     "Controller",
     "DesignError",
+    "FixedGainKalman",
     "LqgController",
     "LqrDesign",
+    "MultiRateEstimator",
     "MultiRateKalman",
     "MultiRateModel",
     "Observation",

@@ -1,7 +1,7 @@
 """Stationary closed-loop state covariance under motor noise, continuous and sampled-data.
 
-* :func:`lyapunov_covariance`: the seed's model, ``x' = (A - B K) x + B w`` with ``w``
-  continuous white noise of intensity ``Sw`` (V^2 s).
+* :func:`lyapunov_covariance`: the course report's model, ``x' = (A - B K) x + B w`` with
+  ``w`` continuous white noise of intensity ``Sw`` (V^2 s).
 * :func:`sampled_covariance`: the loop that really runs: continuous plant, control
   ``u = -K x(t_k)`` held over the control period ``dt``, and the noise a piecewise-constant
   random voltage held over ``hold`` seconds with per-sample variance ``Sw / hold`` (the same
@@ -154,7 +154,7 @@ def sampled_covariance(
     dt : float
         Control period, s (> 0); 0.01 s on the rig.
     hold : float
-        Noise hold time, s (> 0); the seed's 0.006 s. ``dt`` and ``hold`` must be
+        Noise hold time, s (> 0); the report's 0.006 s. ``dt`` and ``hold`` must be
         commensurate (rational multiples of each other).
 
     Returns

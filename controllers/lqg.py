@@ -1,15 +1,17 @@
-"""Output feedback: the multi-rate Kalman filter feeding the state-feedback law."""
+"""Output feedback: a multi-rate Kalman filter feeding the state-feedback law."""
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.base import Controller, Observation
-from controllers.kalman import MultiRateKalman
+from controllers.errors import DesignError
+from controllers.kalman_filter import MultiRateKalman
+from controllers.multirate_filter import MultiRateEstimator
 from controllers.tracking import StateFeedback
 
 
 class LqgController(Controller):
-    """``u = u0 - K (x_hat - x_ref)`` with ``x_hat`` from a :class:`MultiRateKalman`.
+    """``u = u0 - K (x_hat - x_ref)`` with ``x_hat`` from a multi-rate Kalman filter.
 
     The estimator's operating point ``(x_lin, u_lin)`` should be the one the gain was
     designed at (normally ``u_lin`` equal to the law's ``u0``).
@@ -18,29 +20,75 @@ class LqgController(Controller):
     ----------
     feedback : StateFeedback
         The law applied to the estimate.
-    estimator : MultiRateKalman
-        The state estimator; this controller owns it from now on.
+    estimator : MultiRateEstimator
+        The state estimator, a :class:`~controllers.fixed_gain_kalman.FixedGainKalman` (what
+        a rig runs) or a :class:`~controllers.kalman_filter.MultiRateKalman`; this
+        controller owns it from now on.
     """
 
-    def __init__(self, feedback: StateFeedback, estimator: MultiRateKalman) -> None:
+    def __init__(self, feedback: StateFeedback, estimator: MultiRateEstimator) -> None:
         self._feedback = feedback
         self._estimator = estimator
         estimator.set_readout(feedback.K)  # the law needs only K . x_hat
 
     @property
-    def x_hat(self) -> NDArray[np.float64]:
-        """Current absolute state estimate, shape (4,), SI units."""
+    def estimator(self) -> MultiRateEstimator:
+        """The state estimator."""
+        return self._estimator
+
+    def estimate(self) -> NDArray[np.float64]:
+        """Return the estimator's current absolute state estimate, shape (4,), SI units.
+
+        A copy of its ``x_hat``.
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            ``[theta, theta_dot, r, r_dot]``, rad, rad/s, m, m/s.
+        """
         return self._estimator.x_hat
 
     def reset(self, x0: ArrayLike, P0: ArrayLike | None = None) -> None:
-        """Restart the estimator from ``x0`` (covariance ``P0``); see ``MultiRateKalman.reset``."""
-        self._estimator.reset(x0, P0)
+        """Restart the estimator from ``x0`` (with covariance ``P0``, if given).
+
+        Parameters
+        ----------
+        x0 : array_like, shape (4,)
+            Absolute state estimate at the next command, SI units.
+        P0 : array_like, shape (4, 4), optional
+            Its error covariance, SI units squared; only for a ``MultiRateKalman`` (see
+            ``MultiRateKalman.reset``), a fixed-gain filter has none.
+
+        Raises
+        ------
+        DesignError
+            If ``x0`` or ``P0`` is bad, or ``P0`` is given to a fixed-gain filter.
+        """
+        if P0 is None:
+            self._estimator.reset(x0)
+        elif isinstance(self._estimator, MultiRateKalman):
+            self._estimator.reset(x0, P0)
+        else:
+            name = type(self._estimator).__name__
+            raise DesignError(f"P0 needs a MultiRateKalman estimator, got a {name}")
 
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """Update the estimate with the observation's readings and return the voltage, V.
 
-        Its true state is unused; ``u_applied_prev`` is the voltage applied over the period
-        just ended (after saturation), which the estimator predicts with.
+        Parameters
+        ----------
+        observation : Observation
+            Its readings (its true state is unused).
+        r_ref : float
+            Ball-position reference, m.
+        u_applied_prev : float
+            Voltage applied over the period just ended (after saturation), V, which the
+            estimator predicts with.
+
+        Returns
+        -------
+        float
+            The law's voltage for the updated estimate, V.
         """
         estimator = self._estimator
         estimator.step(u_applied_prev, observation.theta, observation.r)

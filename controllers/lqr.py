@@ -57,7 +57,7 @@ def lqr_weights(q: Sequence[float], rho: float) -> tuple[NDArray[np.float64], ND
     ----------
     q : sequence of 4 floats
         State weights on ``theta, theta_dot, r, r_dot`` (1/rad^2, s^2/rad^2, 1/m^2,
-        s^2/m^2), each finite and >= 0; the seed's final design is ``(1, 0, 4, 0)``.
+        s^2/m^2), each finite and >= 0; the report's final design is ``(1, 0, 4, 0)``.
     rho : float
         Voltage weight, 1/V^2, finite and > 0.
 

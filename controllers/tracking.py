@@ -57,7 +57,7 @@ class StateFeedback(Controller):
     def from_product(self, kx: float, r_ref: float) -> float:
         """Return the law's voltage, V, given ``kx = K . x`` of the absolute state.
 
-        For an estimator that computes that product itself (``MultiRateKalman.readout``):
+        For an estimator that computes that product itself (``MultiRateEstimator.readout``):
         ``u0 - (K . x - K_r r_ref)``. Raises if ``r_ref`` is not a finite number.
         """
         try:

@@ -6,7 +6,7 @@
   front): the beam hinge reads alpha (free end up), the gear hinge reads theta (the motor's
   output angle), the lever hinge, relative to the gear arm, reads -(beta + theta).
 
-  The values are the seed's defaults (bbsetup.m); bbmujoco applies a BallBeamParams to this
+  The values are the report's defaults (bbsetup.m); bbmujoco applies a BallBeamParams to this
   file through MjSpec, and a test holds the two equal.
 -->
 <mujoco model="ballbeam">
@@ -78,7 +78,7 @@
       <geom name="ball" class="contact" type="sphere" size="0.015" material="steel"/>
     </body>
 
-    <!-- The seed's "ball tracking point": where the controller wants the ball (set by the
+    <!-- The report's "ball tracking point": where the controller wants the ball (set by the
          simulation from the reference; purely visual). -->
     <body name="reference_marker" mocap="true" pos="0.5 0 -0.03">
       <geom name="reference_marker" class="visual" type="cylinder" size="0.008 0.004" zaxis="0 1 0"

@@ -1,6 +1,6 @@
 import pytest
 
-from bbmujoco.params import BallBeamParams
+from bbmujoco.machine.params import BallBeamParams
 
 
 @pytest.fixture(scope="session")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bbmujoco.cli import main
-from bbmujoco.run import Run
+from bbmujoco.simulation.run import Run
 
 
 def refused(res, message, *outputs):
@@ -277,7 +277,7 @@ def test_a_coarser_step_that_divides_the_grid_runs(tmp_path):
 
 
 def test_a_reference_schedule_starting_later_holds_r0_first():
-    from bbmujoco.sim import Reference
+    from bbmujoco.simulation.loop import Reference
 
     ref = Reference.parse("0.8@2,0.3@6", initial=0.5)
     assert [float(ref.at(t)) for t in (0.0, 1.99, 2.0, 5.0, 6.5)] == [0.5, 0.5, 0.8, 0.8, 0.3]

@@ -1,13 +1,14 @@
-"""Controllers on the stepping loop: the seed's gains, LQR and LQG runs, theory vs simulation."""
+"""Controllers on the stepping loop: the report's gains, LQR and LQG runs, theory vs simulation."""
 
 import numpy as np
 import pytest
-from seed_reference import SEED_K, SEED_KO
+from published import PUBLISHED_K, PUBLISHED_KO
 
-from bbmujoco.design import design
-from bbmujoco.experiments import by_id
-from bbmujoco.plants import LinearPlant, make_plant
-from bbmujoco.sim import HoldSchedule, Reference, simulate
+from bbmujoco.analysis.design import design
+from bbmujoco.simulation.linear_plant import LinearPlant
+from bbmujoco.simulation.loop import HoldSchedule, Reference, simulate
+from bbmujoco.simulation.models import make_plant
+from bbmujoco.study.experiments import by_id
 from controllers import StateFeedback, design_dlqr
 
 
@@ -18,20 +19,20 @@ def designs(params):
 
 def test_seed_gains_from_the_analytic_model(designs):
     d = designs["ode"]
-    np.testing.assert_allclose(d.lqr.K, SEED_K, rtol=1e-3)
-    # L from the sensor model's intensities (1.255e-7, 8.33e-7; the seed rounded them)
-    np.testing.assert_allclose(d.observer.L, SEED_KO, rtol=5e-3)
+    np.testing.assert_allclose(d.lqr.K, PUBLISHED_K, rtol=1e-3)
+    # L from the sensor model's intensities (1.255e-7, 8.33e-7; the report rounded them)
+    np.testing.assert_allclose(d.observer.L, PUBLISHED_KO, rtol=5e-3)
 
 
 def test_seed_gains_from_the_mujoco_linearization(designs):
     d = designs["mujoco"]
-    np.testing.assert_allclose(d.lqr.K, SEED_K, rtol=0.02)
+    np.testing.assert_allclose(d.lqr.K, PUBLISHED_K, rtol=0.02)
     # the gains of each sensor on its own states; the cross gains (r, r_dot from the encoder,
     # theta, theta_dot from the ultrasonic) differ, even in sign: they follow MuJoCo's ball
-    # spin coupling (A[3, 1], A[3, 2], B[3]), which the seed's model leaves out
+    # spin coupling (A[3, 1], A[3, 2], B[3]), which the report's model leaves out
     # (test_mujocos_extra_ball_terms_are_the_spin_coupling)
     for i, j in ((0, 0), (1, 0), (2, 1), (3, 1)):
-        assert d.observer.L[i, j] == pytest.approx(SEED_KO[i, j], rel=0.02)
+        assert d.observer.L[i, j] == pytest.approx(PUBLISHED_KO[i, j], rel=0.02)
     ode = designs["ode"].observer.L
     assert np.sign(d.observer.L[3, 0]) != np.sign(ode[3, 0])  # the coupling flips this one
     assert abs(d.observer.L[3, 0] - ode[3, 0]) < 1.0
@@ -60,7 +61,7 @@ def test_final_lqr_mujoco_against_analytic_under_the_4v_limit(params, designs):
 
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_e10_linear_against_nonlinear(params, model):
-    """The seed: the largest ball error between linear and nonlinear is about 2 cm near 2.5 s."""
+    """The report: the largest ball error between linear and nonlinear is about 2 cm near 2.5 s."""
     out = by_id("E10").measure(params, model, False)
     assert 0.01 < out.values["max_r_error_0.2_0.8"] < 0.03
     assert 1.5 < out.values["t_max_r_error_0.2_0.8"] < 3.5
@@ -151,7 +152,7 @@ def test_closed_loop_eigenvalues_of_the_simulated_response(params, designs):
 
 
 def test_e7_small_rho_drives_the_gear_past_top_dead_centre(params):
-    """The seed rejected the r-only cost: on the nonlinear model it goes over centre."""
+    """The report rejected the r-only cost: on the nonlinear model it goes over centre."""
     out = by_id("E7").measure(params, "ode", True)
     assert out.values["max_theta_rho0.001"] > np.pi / 2
     assert out.values["max_theta_rho1"] < np.pi / 2

@@ -1,82 +1,88 @@
-"""Kalman estimation: the seed's observer gain and the multi-rate, delayed-ultrasonic filter."""
+"""Kalman estimation: the report's observer gain and the multi-rate, delayed-ultrasonic filters."""
 
 import numpy as np
 import pytest
+from published import PUBLISHED_A, PUBLISHED_B, PUBLISHED_KO, PUBLISHED_SV, PUBLISHED_SW
 from scipy.linalg import expm
-from seed_reference import SEED_A, SEED_B, SEED_KO, SEED_SV, SEED_SW
 
 from controllers import (
     C_MEASURED,
     ENCODER_QUANTUM,
     DesignError,
+    FixedGainKalman,
+    MultiRateEstimator,
     MultiRateKalman,
     design_lqe,
     design_lqr,
     multirate_model,
     quantization_variance,
 )
+from controllers.fixed_gain_kalman import TableKey
+from controllers.multirate_filter import FusedLayout
 
 DT = 0.01
 VAR_THETA = quantization_variance(ENCODER_QUANTUM)
 VAR_R = quantization_variance(0.01 * 1.0)
 DELAY, PERIOD = 11, 10
+COMMON = (PUBLISHED_A, PUBLISHED_B, DT, PUBLISHED_SW, VAR_THETA, VAR_R)
+FILTERS = [MultiRateKalman, FixedGainKalman]
 
 
-def test_observer_gain_reproduces_seed():
-    design = design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, SEED_SV)
-    np.testing.assert_allclose(design.L, SEED_KO, rtol=5e-3)
+def test_observer_gain_reproduces_published():
+    design = design_lqe(PUBLISHED_A, PUBLISHED_B, C_MEASURED, PUBLISHED_SW, PUBLISHED_SV)
+    np.testing.assert_allclose(design.L, PUBLISHED_KO, rtol=5e-3)
     assert np.all(design.closed_loop_eigenvalues.real < 0)
     residual = (
-        SEED_A @ design.P
-        + design.P @ SEED_A.T
-        + SEED_SW * np.outer(SEED_B, SEED_B)
-        - design.P @ C_MEASURED.T @ np.linalg.solve(SEED_SV, C_MEASURED @ design.P)
+        PUBLISHED_A @ design.P
+        + design.P @ PUBLISHED_A.T
+        + PUBLISHED_SW * np.outer(PUBLISHED_B, PUBLISHED_B)
+        - design.P @ C_MEASURED.T @ np.linalg.solve(PUBLISHED_SV, C_MEASURED @ design.P)
     )
     assert np.max(np.abs(residual)) < 1e-9 * np.max(np.abs(design.P))
 
 
 def test_observer_accepts_a_diagonal_vector():
-    full = design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, SEED_SV)
-    vector = design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, np.diag(SEED_SV))
+    full = design_lqe(PUBLISHED_A, PUBLISHED_B, C_MEASURED, PUBLISHED_SW, PUBLISHED_SV)
+    vector = design_lqe(PUBLISHED_A, PUBLISHED_B, C_MEASURED, PUBLISHED_SW, np.diag(PUBLISHED_SV))
     np.testing.assert_allclose(vector.L, full.L)
 
 
-def test_sensor_variances_match_seed():
+def test_sensor_variances_match_published():
     assert VAR_THETA == pytest.approx(1.255e-5, rel=1e-3)
     assert VAR_R == pytest.approx(8.3e-6, rel=5e-3)
 
 
 def test_observer_errors():
-    decoupled = SEED_A.copy()
+    decoupled = PUBLISHED_A.copy()
     decoupled[1, 2] = decoupled[3, 0] = 0.0  # gear and ball independent
     with pytest.raises(DesignError, match=r"\(A, C\) is not observable.*rank 2 < 4"):
-        design_lqe(decoupled, SEED_B, [[1, 0, 0, 0]], SEED_SW, [1.26e-7])
+        design_lqe(decoupled, PUBLISHED_B, [[1, 0, 0, 0]], PUBLISHED_SW, [1.26e-7])
     with pytest.raises(DesignError, match=r"\(A, C\) is not observable.*rank 0 < 4"):
-        design_lqe(SEED_A, SEED_B, np.zeros((2, 4)), SEED_SW, SEED_SV)
+        design_lqe(PUBLISHED_A, PUBLISHED_B, np.zeros((2, 4)), PUBLISHED_SW, PUBLISHED_SV)
     with pytest.raises(DesignError, match=r"Sw must be > 0, got -1"):
-        design_lqe(SEED_A, SEED_B, C_MEASURED, -1.0, SEED_SV)
+        design_lqe(PUBLISHED_A, PUBLISHED_B, C_MEASURED, -1.0, PUBLISHED_SV)
     with pytest.raises(DesignError, match=r"Sv must be positive definite"):
-        design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, [1.26e-7, 0.0])
+        design_lqe(PUBLISHED_A, PUBLISHED_B, C_MEASURED, PUBLISHED_SW, [1.26e-7, 0.0])
     with pytest.raises(DesignError, match=r"Sv must have shape \(2,\), got \(3,\)"):
-        design_lqe(SEED_A, SEED_B, C_MEASURED, SEED_SW, [1, 2, 3])
+        design_lqe(PUBLISHED_A, PUBLISHED_B, C_MEASURED, PUBLISHED_SW, [1, 2, 3])
     with pytest.raises(DesignError, match=r"C must have shape \(2, 4\), got \(2, 3\)"):
-        design_lqe(SEED_A, SEED_B, np.zeros((2, 3)), SEED_SW, SEED_SV)
+        design_lqe(PUBLISHED_A, PUBLISHED_B, np.zeros((2, 3)), PUBLISHED_SW, PUBLISHED_SV)
 
 
 def test_process_noise_is_the_sampled_white_noise_integral():
-    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
+    model = multirate_model(PUBLISHED_A, PUBLISHED_B, DT, PUBLISHED_SW, VAR_THETA, VAR_R)
     s = np.linspace(0, DT, 2001)
-    step, transition, integrand = expm(SEED_A * s[1]), np.eye(4), []
+    step, transition, integrand = expm(PUBLISHED_A * s[1]), np.eye(4), []
     for _ in s:
-        integrand.append(transition @ np.outer(SEED_B, SEED_B) @ transition.T)
+        integrand.append(transition @ np.outer(PUBLISHED_B, PUBLISHED_B) @ transition.T)
         transition = step @ transition
-    Qd = SEED_SW * np.trapezoid(integrand, s, axis=0)
+    Qd = PUBLISHED_SW * np.trapezoid(integrand, s, axis=0)
     np.testing.assert_allclose(model.Qd[:4, :4], Qd, rtol=1e-5, atol=1e-7 * np.max(Qd))
     assert np.all(model.Qd[4:] == 0) and np.all(model.Qd[:, 4:] == 0)
 
 
 def test_shift_register_delivers_r_delayed_by_the_delay():
-    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    model = multirate_model(*COMMON, PERIOD, DELAY)
     rng = np.random.default_rng(0)
     z = np.concatenate([rng.normal(size=4), np.zeros(DELAY)])
     r_history = []
@@ -88,9 +94,10 @@ def test_shift_register_delivers_r_delayed_by_the_delay():
     assert model.H[0] @ z == z[0]
 
 
-def test_periodic_steady_state_is_periodic():
-    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
-    steady = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R).steady_state
+@pytest.mark.parametrize("cls", FILTERS)
+def test_periodic_steady_state_is_periodic(cls):
+    model = multirate_model(*COMMON, PERIOD, DELAY)
+    steady = cls(*COMMON).steady_state
     assert steady.gains.shape == (PERIOD, 4 + DELAY, 2)
     assert np.all(steady.gains[0, :, 1] != 0) and np.all(steady.gains[1:, :, 1] == 0)
     wrapped = model.Phi @ steady.P_post[-1] @ model.Phi.T + model.Qd
@@ -104,10 +111,10 @@ def _simulate(rng, steps, r_ref):
     Returns the states, the applied voltages and the readings (NaN where none arrived); the
     ultrasonic reading at step k is r[k - DELAY] (r[0] before the start) plus noise.
     """
-    model = multirate_model(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, 0)
+    model = multirate_model(*COMMON, PERIOD, 0)
     eigval, eigvec = np.linalg.eigh(model.Qd)
     noise_root = eigvec * np.sqrt(np.clip(eigval, 0, None))
-    K = design_lqr(SEED_A, SEED_B, (1, 0, 4, 0), 0.1).K
+    K = design_lqr(PUBLISHED_A, PUBLISHED_B, (1, 0, 4, 0), 0.1).K
     x = np.zeros(4)
     states, volts = np.zeros((steps, 4)), np.zeros(steps)
     y_theta, y_r = np.zeros(steps), np.full(steps, np.nan)
@@ -136,7 +143,7 @@ def _filter(kf, volts, y_theta, y_r, x_lin=None, u_lin=0.0):
 
 def test_estimation_error_matches_filter_covariance():
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(1), 60_000, lambda _t: 0.0)
-    kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
+    kf = MultiRateKalman(*COMMON, PERIOD, DELAY)
     estimates, covariances = _filter(kf, volts, y_theta, y_r)
     error = (estimates - states)[500:]
     ratio = np.mean(error**2, axis=0) / np.mean(np.diagonal(covariances[500:], 0, 1, 2), axis=0)
@@ -150,10 +157,8 @@ def test_estimation_error_matches_filter_covariance():
 def test_fixed_periodic_gains_give_the_full_filters_estimates():
     """Started in the periodic steady state, the fixed-gain filter is the full filter."""
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(4), 3_000, lambda t: 0.1)
-    full = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY)
-    fixed = MultiRateKalman(
-        SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, DELAY, fixed_gains=True
-    )
+    full = MultiRateKalman(*COMMON, PERIOD, DELAY)
+    fixed = FixedGainKalman(*COMMON, PERIOD, DELAY)
     est_full, cov_full = _filter(full, volts, y_theta, y_r)
     est_fixed, cov_fixed = _filter(fixed, volts, y_theta, y_r)
     np.testing.assert_allclose(est_fixed, est_full, rtol=1e-6, atol=1e-9)
@@ -168,21 +173,20 @@ def test_modelling_the_ultrasonic_delay_reduces_the_r_error():
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(2), 3000, square_wave)
     rms = {}
     for delay in (DELAY, 0):
-        kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, PERIOD, delay)
+        kf = MultiRateKalman(*COMMON, PERIOD, delay)
         estimates, _ = _filter(kf, volts, y_theta, y_r)
         rms[delay] = np.sqrt(np.mean((estimates - states)[100:, 2] ** 2))
     assert rms[DELAY] < 0.3 * rms[0]
 
 
-@pytest.mark.parametrize("fixed_gains", [False, True])
-def test_operating_point_shifts_inputs_and_estimates(fixed_gains):
+@pytest.mark.parametrize("cls", FILTERS)
+def test_operating_point_shifts_inputs_and_estimates(cls):
     """The affine offset of the absolute-unit filter (a column of each fused fixed-gain
     matrix) turns it into the deviation filter shifted by the operating point."""
     states, volts, y_theta, y_r = _simulate(np.random.default_rng(3), 300, lambda _t: 0.1)
     x_lin, u_lin = np.array([0.0, 0.0, 0.5, 0.0]), 0.68772
-    common = (SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
-    plain = MultiRateKalman(*common, fixed_gains=fixed_gains)
-    shifted = MultiRateKalman(*common, x_lin=x_lin, u_lin=u_lin, fixed_gains=fixed_gains)
+    plain = cls(*COMMON)
+    shifted = cls(*COMMON, x_lin=x_lin, u_lin=u_lin)
     deviation, _ = _filter(plain, volts, y_theta, y_r)
     absolute, _ = _filter(shifted, volts, y_theta, y_r, x_lin, u_lin)
     np.testing.assert_allclose(absolute - x_lin, deviation, atol=1e-12)
@@ -190,7 +194,7 @@ def test_operating_point_shifts_inputs_and_estimates(fixed_gains):
 
 
 def test_first_update_after_reset_only_corrects():
-    kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R, P0=np.eye(4))
+    kf = MultiRateKalman(*COMMON, P0=np.eye(4))
     x0 = np.array([0.01, -0.2, 0.03, 0.004])
     kf.reset(x0, np.eye(4))
     np.testing.assert_array_equal(kf.update(3.0, None, None), x0)
@@ -200,31 +204,155 @@ def test_first_update_after_reset_only_corrects():
     np.testing.assert_allclose(kf.update(1.5, None, None), expected, rtol=1e-12)
 
 
+def test_fixed_gain_first_update_after_reset_only_corrects():
+    kf = FixedGainKalman(*COMMON)
+    x0 = np.array([0.01, -0.2, 0.03, 0.004])
+    kf.reset(x0)
+    np.testing.assert_array_equal(kf.P, kf.steady_state.P_post[0][:4, :4])
+    np.testing.assert_array_equal(kf.update(3.0, None, None), x0)
+    model = kf.model
+    expected = model.Phi[:4, :4] @ x0 + model.Gamma[:4] * 1.5
+    np.testing.assert_allclose(kf.update(1.5, None, None), expected, rtol=1e-12)
+    # no ultrasonic reading: the phase advanced twice; it saturates at the last one
+    np.testing.assert_array_equal(kf.P, kf.steady_state.P_post[2][:4, :4])
+    for _ in range(3 * PERIOD):
+        kf.update(0.0, 0.0, None)
+    np.testing.assert_array_equal(kf.P, kf.steady_state.P_post[-1][:4, :4])
+    kf.update(0.0, 0.0, 0.0)
+    np.testing.assert_array_equal(kf.P, kf.steady_state.P_post[0][:4, :4])
+
+
+def test_fused_layout_names_the_slots_of_v_and_the_rows_of_a_table():
+    n = 4 + DELAY
+    layout = FusedLayout(n)
+    assert (layout.z, layout.x, layout.out) == (slice(0, n), slice(0, 4), slice(0, n + 1))
+    assert (layout.u, layout.y_theta, layout.y_r, layout.one) == (n, n + 1, n + 2, n + 3)
+    assert layout.y == slice(layout.y_theta, layout.y_r + 1)
+    assert layout.readout == layout.u == layout.readout_row
+    assert (layout.rows, layout.width) == (n + 1, n + 4)
+    assert FixedGainKalman(*COMMON).layout == layout == MultiRateKalman(*COMMON).layout
+    with pytest.raises(AttributeError):
+        layout.u = 0
+
+
+def test_fused_tables_are_keyed_by_case():
+    kf = FixedGainKalman(*COMMON, PERIOD, DELAY)
+    key = TableKey(predict=True, phase=0, has_theta=True, has_r=True)
+    assert key == (True, 0, True, True)
+    np.testing.assert_array_equal(kf.fused_table(key), kf.fused_table((True, 0, True, True)))
+    with pytest.raises(KeyError):  # an ultrasonic reading restarts the phase at 0
+        kf.fused_table(TableKey(True, 1, True, True))
+    table = kf.fused_table(key)
+    table[:] = 0.0  # a copy
+    assert np.any(kf.fused_table(key) != 0.0)
+
+
+def test_fused_table_slots_hold_offset_input_gains_and_readout():
+    """Applied to a vector with one slot set, a table gives that slot's column."""
+    x_lin, u_lin = np.array([0.0, 0.0, 0.5, 0.0]), 0.68772
+    kf = FixedGainKalman(*COMMON, PERIOD, DELAY, x_lin=x_lin, u_lin=u_lin)
+    readout_gain = np.array([3.5, 0.2, -6.6, -14.6])
+    kf.set_readout(readout_gain)
+    model, layout, gains = kf.model, kf.layout, kf.steady_state.gains
+    z_lin = np.concatenate([x_lin, np.full(DELAY, x_lin[2])])
+    offset = z_lin - model.Phi @ z_lin - model.Gamma * u_lin
+    np.testing.assert_allclose(kf.offset, offset, rtol=1e-14, atol=1e-15)
+    assert np.any(offset != 0.0)
+
+    def unit(slot):
+        v = np.zeros(layout.width)
+        v[slot] = 1.0
+        return v
+
+    # no readings: the model's prediction, column by column
+    W = kf.fused_table(TableKey(predict=True, phase=3, has_theta=False, has_r=False))
+    assert W.shape == (layout.rows, layout.width)
+    np.testing.assert_allclose((W @ unit(layout.one))[layout.z], offset, rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal((W @ unit(layout.u))[layout.z], model.Gamma)
+    np.testing.assert_array_equal((W @ unit(1))[layout.z], model.Phi[:, 1])
+    assert not np.any((W @ (unit(layout.y_theta) + unit(layout.y_r)))[layout.z])
+    for slot in (layout.one, layout.u, 1):
+        column = W @ unit(slot)
+        assert column[layout.readout_row] == pytest.approx(readout_gain @ column[layout.x])
+    # readings: the correction (I - G H) of the prediction plus G y
+    W = kf.fused_table(TableKey(predict=True, phase=0, has_theta=True, has_r=True))
+    I_GH = np.eye(layout.n) - gains[0] @ model.H
+    np.testing.assert_allclose((W @ unit(layout.one))[layout.z], I_GH @ offset, atol=1e-15)
+    np.testing.assert_allclose((W @ unit(layout.u))[layout.z], I_GH @ model.Gamma, atol=1e-15)
+    np.testing.assert_array_equal((W @ unit(layout.y_theta))[layout.z], gains[0][:, 0])
+    np.testing.assert_array_equal((W @ unit(layout.y_r))[layout.z], gains[0][:, 1])
+    np.testing.assert_array_equal(W[layout.z, layout.y], gains[0])
+    # without prediction: no input, no offset
+    W = kf.fused_table(TableKey(predict=False, phase=0, has_theta=False, has_r=False))
+    np.testing.assert_array_equal(W[layout.z, layout.z], np.eye(layout.n))
+    assert not np.any(W[layout.z, layout.u]) and not np.any(W[layout.z, layout.one])
+
+
+def test_step_writes_z_and_the_readout_where_the_layout_says():
+    kf = FixedGainKalman(*COMMON, PERIOD, DELAY)
+    readout_gain = np.array([1.0, 2.0, 3.0, 4.0])
+    kf.set_readout(readout_gain)
+    x0 = np.array([0.01, -0.2, 0.03, 0.004])
+    kf.reset(x0)
+    assert kf.readout == pytest.approx(readout_gain @ x0, rel=1e-14)
+    x = kf.update(0.3, 0.011, 0.029)
+    assert kf.readout == pytest.approx(readout_gain @ x, rel=1e-12)
+    x = kf.update(0.3, 0.012, None)
+    assert kf.readout == pytest.approx(readout_gain @ x, rel=1e-12)
+
+
+def test_the_base_is_abstract():
+    with pytest.raises(TypeError):
+        MultiRateEstimator(*COMMON)
+    assert all(issubclass(cls, MultiRateEstimator) for cls in FILTERS)
+
+
+_ERRORS = [
+    ({"dt": 0.0}, r"dt must be > 0, got 0"),
+    ({"Sw": -1.0}, r"Sw must be > 0, got -1"),
+    ({"var_theta": 0.0}, r"var_theta must be > 0, got 0"),
+    ({"var_r": float("nan")}, r"var_r must be a finite number"),
+    ({"r_period_steps": 0}, r"r_period_steps must be an integer >= 1, got 0"),
+    ({"r_delay_steps": -1}, r"r_delay_steps must be an integer >= 0, got -1"),
+    ({"r_delay_steps": 1.5}, r"r_delay_steps must be an integer >= 0, got 1.5"),
+    ({"x_lin": [0, 0, 0.5]}, r"x_lin must have shape \(4,\), got \(3,\)"),
+    ({"x0": [0, 0, 0.5]}, r"x0 must have shape \(4,\), got \(3,\)"),
+]
+
+
 @pytest.mark.parametrize(
-    ("kwargs", "match"),
-    [
-        ({"dt": 0.0}, r"dt must be > 0, got 0"),
-        ({"Sw": -1.0}, r"Sw must be > 0, got -1"),
-        ({"var_theta": 0.0}, r"var_theta must be > 0, got 0"),
-        ({"var_r": float("nan")}, r"var_r must be a finite number"),
-        ({"r_period_steps": 0}, r"r_period_steps must be an integer >= 1, got 0"),
-        ({"r_delay_steps": -1}, r"r_delay_steps must be an integer >= 0, got -1"),
-        ({"r_delay_steps": 1.5}, r"r_delay_steps must be an integer >= 0, got 1.5"),
-        ({"x_lin": [0, 0, 0.5]}, r"x_lin must have shape \(4,\), got \(3,\)"),
-        ({"P0": -np.eye(4)}, r"P0 must be positive semi-definite"),
-    ],
+    ("cls", "kwargs", "match"),
+    [(cls, kwargs, match) for cls in FILTERS for kwargs, match in _ERRORS]
+    + [(MultiRateKalman, {"P0": -np.eye(4)}, r"P0 must be positive semi-definite")],
 )
-def test_multirate_filter_errors(kwargs, match):
-    args = {"dt": DT, "Sw": SEED_SW, "var_theta": VAR_THETA, "var_r": VAR_R} | kwargs
+def test_multirate_filter_errors(cls, kwargs, match):
+    args = {"dt": DT, "Sw": PUBLISHED_SW, "var_theta": VAR_THETA, "var_r": VAR_R} | kwargs
     with pytest.raises(DesignError, match=match):
-        MultiRateKalman(SEED_A, SEED_B, **args)
+        cls(PUBLISHED_A, PUBLISHED_B, **args)
 
 
-def test_bad_readings_and_unobservable_model_raise():
-    kf = MultiRateKalman(SEED_A, SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
+def test_fixed_gain_filter_takes_no_covariance():
+    with pytest.raises(TypeError):
+        FixedGainKalman(*COMMON, P0=np.eye(4))
+    with pytest.raises(TypeError):
+        FixedGainKalman(*COMMON, fixed_gains=True)
+    with pytest.raises(TypeError):
+        FixedGainKalman(*COMMON).reset(np.zeros(4), np.eye(4))
+
+
+@pytest.mark.parametrize("cls", FILTERS)
+def test_bad_readings_and_unobservable_model_raise(cls):
+    kf = cls(*COMMON)
     with pytest.raises(DesignError, match=r"y_theta must be a finite number, got nan"):
         kf.update(0.0, float("nan"), None)
     with pytest.raises(DesignError, match=r"u_prev must be a finite number, got inf"):
         kf.update(float("inf"), 0.0, None)
+    with pytest.raises(DesignError, match=r"y_r must be a finite number, got 'a'"):
+        kf.step(0.0, 0.0, "a")
+    with pytest.raises(DesignError, match=r"u_prev must be a finite number, got None"):
+        kf.step(None, 0.0, None)
+    np.testing.assert_array_equal(kf.x_hat, np.zeros(4))  # nothing was applied
+    kf.step(np.float64(0.0), 1, None)  # numpy and integer readings are plain numbers
+    assert kf.x_hat[0] != 0.0
     with pytest.raises(DesignError, match=r"\(A, C\) with y = \[theta, r\] is not observable"):
-        MultiRateKalman(np.zeros((4, 4)), SEED_B, DT, SEED_SW, VAR_THETA, VAR_R)
+        cls(np.zeros((4, 4)), PUBLISHED_B, DT, PUBLISHED_SW, VAR_THETA, VAR_R)

@@ -2,12 +2,13 @@
 
 import numpy as np
 import pytest
-from seed_reference import SEED_A, SEED_B, SEED_U0
+from published import PUBLISHED_A, PUBLISHED_B, PUBLISHED_U0
 
 from controllers import (
     ENCODER_QUANTUM,
     Controller,
     DesignError,
+    FixedGainKalman,
     LqgController,
     MultiRateKalman,
     Observation,
@@ -21,13 +22,14 @@ X_LIN = np.array([0.0, 0.0, 0.5, 0.0])
 SW, DT = 1.6e-3, 0.01
 VAR_THETA, VAR_R = quantization_variance(ENCODER_QUANTUM), quantization_variance(0.01)
 DELAY, PERIOD = 11, 10
-K = design_lqr(SEED_A, SEED_B, (1, 0, 4, 0), 0.1).K
+K = design_lqr(PUBLISHED_A, PUBLISHED_B, (1, 0, 4, 0), 0.1).K
+FILTERS = [MultiRateKalman, FixedGainKalman]
 
 
-def _estimator(fixed_gains=False):
-    return MultiRateKalman(
-        SEED_A,
-        SEED_B,
+def _estimator(cls=MultiRateKalman):
+    return cls(
+        PUBLISHED_A,
+        PUBLISHED_B,
         DT,
         SW,
         VAR_THETA,
@@ -35,31 +37,30 @@ def _estimator(fixed_gains=False):
         PERIOD,
         DELAY,
         x_lin=X_LIN,
-        u_lin=SEED_U0,
-        fixed_gains=fixed_gains,
+        u_lin=PUBLISHED_U0,
     )
 
 
-def _lqg(fixed_gains=False):
-    return LqgController(StateFeedback(K, SEED_U0), _estimator(fixed_gains))
+def _lqg(cls=MultiRateKalman):
+    return LqgController(StateFeedback(K, PUBLISHED_U0), _estimator(cls))
 
 
 def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
-    """Drive the exact sampled plant about (X_LIN, SEED_U0) through the Controller protocol.
+    """Drive the exact sampled plant about (X_LIN, PUBLISHED_U0) through the Controller protocol.
 
     Noise (motor, encoder, ultrasonic) only if an rng is given; the voltage is clipped to
     +-limit before it is applied, and the controller is told the "applied" voltage (or,
     wrongly, the "commanded" one). Returns the absolute states, the applied voltages and the
     controller's estimates (NaN for a controller without one).
     """
-    model = multirate_model(SEED_A, SEED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, 0)
+    model = multirate_model(PUBLISHED_A, PUBLISHED_B, DT, SW, VAR_THETA, VAR_R, PERIOD, 0)
     eigval, eigvec = np.linalg.eigh(model.Qd)
     noise_root = eigvec * np.sqrt(np.clip(eigval, 0, None))
     noise = (lambda size: rng.normal(size=size)) if rng is not None else np.zeros
     x = X_LIN.copy()
     controller.reset(x)
     states, applied, estimates = np.zeros((steps, 4)), np.zeros(steps), np.full((steps, 4), np.nan)
-    told = SEED_U0
+    told = PUBLISHED_U0
     for k in range(steps):
         states[k] = x
         y_r = None
@@ -67,23 +68,24 @@ def _run(controller, steps, r_ref, rng=None, limit=np.inf, report="applied"):
             y_r = states[max(k - DELAY, 0), 2] + np.sqrt(VAR_R) * noise(1)[0]
         observation = Observation(x.copy(), x[0] + np.sqrt(VAR_THETA) * noise(1)[0], y_r)
         commanded = controller.command(observation, r_ref, told)
-        estimates[k] = getattr(controller, "x_hat", np.nan)
+        estimate = controller.estimate()
+        estimates[k] = np.nan if estimate is None else estimate
         applied[k] = np.clip(commanded, -limit, limit)
         told = applied[k] if report == "applied" else commanded
         x = (
             X_LIN
             + model.Phi @ (x - X_LIN)
-            + model.Gamma * (applied[k] - SEED_U0)
+            + model.Gamma * (applied[k] - PUBLISHED_U0)
             + noise_root @ noise(4)
         )
     return states, applied, estimates
 
 
 def test_state_feedback_law():
-    law = StateFeedback(K, SEED_U0)
+    law = StateFeedback(K, PUBLISHED_U0)
     x = np.array([0.01, -0.1, 0.55, 0.02])
-    assert law.voltage(x, 0.6) == pytest.approx(SEED_U0 - K @ (x - [0, 0, 0.6, 0]), rel=1e-14)
-    assert law.voltage([0, 0, 0.6, 0], 0.6) == SEED_U0
+    assert law.voltage(x, 0.6) == pytest.approx(PUBLISHED_U0 - K @ (x - [0, 0, 0.6, 0]), rel=1e-14)
+    assert law.voltage([0, 0, 0.6, 0], 0.6) == PUBLISHED_U0
     assert law.command(Observation(state=x), 0.6, 0.0) == law.voltage(x, 0.6)
     with pytest.raises(DesignError, match=r"StateFeedback needs observation.state, got None"):
         law.command(Observation(theta=0.0), 0.6, 0.0)
@@ -93,9 +95,11 @@ def test_state_feedback_law():
         Controller()
 
 
-def test_noiseless_lqg_reproduces_state_feedback_exactly():
-    lqg_states, lqg_volts, estimates = _run(_lqg(), 500, 0.8)
-    sf_states, sf_volts, _ = _run(StateFeedback(K, SEED_U0), 500, 0.8)
+@pytest.mark.parametrize("cls", FILTERS)
+def test_noiseless_lqg_reproduces_state_feedback_exactly(cls):
+    lqg_states, lqg_volts, estimates = _run(_lqg(cls), 500, 0.8)
+    sf_states, sf_volts, sf_estimates = _run(StateFeedback(K, PUBLISHED_U0), 500, 0.8)
+    assert np.all(np.isnan(sf_estimates))  # state feedback keeps no estimate
     np.testing.assert_allclose(estimates, lqg_states, atol=1e-9)
     np.testing.assert_allclose(lqg_volts, sf_volts, atol=1e-8)
     np.testing.assert_allclose(lqg_states, sf_states, atol=1e-9)
@@ -104,16 +108,16 @@ def test_noiseless_lqg_reproduces_state_feedback_exactly():
 
 def test_noisy_lqg_tracks_to_the_linear_steady_state():
     r_ref = 0.8
-    Acl = SEED_A - np.outer(SEED_B, K)
-    offset = np.linalg.solve(Acl, -np.outer(SEED_B, K) @ ([0, 0, r_ref, 0] - X_LIN))
+    Acl = PUBLISHED_A - np.outer(PUBLISHED_B, K)
+    offset = np.linalg.solve(Acl, -np.outer(PUBLISHED_B, K) @ ([0, 0, r_ref, 0] - X_LIN))
     # The trim rises with r, so u0 - K (x - x_ref) settles slightly past the reference.
     assert offset[2] + X_LIN[2] > r_ref
     lqg_states, lqg_volts, estimates = _run(_lqg(), 8000, r_ref, np.random.default_rng(5))
-    sf_states, _, _ = _run(StateFeedback(K, SEED_U0), 8000, r_ref, np.random.default_rng(5))
+    sf_states, _, _ = _run(StateFeedback(K, PUBLISHED_U0), 8000, r_ref, np.random.default_rng(5))
     settled = slice(1500, None)
     assert np.mean(lqg_states[settled, 2]) == pytest.approx(X_LIN[2] + offset[2], abs=2e-3)
     assert np.std(lqg_states[settled, 2]) < 1.5 * np.std(sf_states[settled, 2])
-    assert np.max(np.abs(lqg_volts[settled] - SEED_U0)) < 4.0
+    assert np.max(np.abs(lqg_volts[settled] - PUBLISHED_U0)) < 4.0
     assert np.sqrt(np.mean((estimates - lqg_states)[settled, 2] ** 2)) < 1e-3
 
 
@@ -129,26 +133,61 @@ def test_estimator_needs_the_voltage_actually_applied():
     assert rms["applied"] < 0.5 * rms["commanded"]
 
 
-@pytest.mark.parametrize("fixed_gains", [False, True])
-def test_lqg_voltage_is_the_law_applied_to_the_estimate(fixed_gains):
+@pytest.mark.parametrize("cls", FILTERS)
+def test_lqg_voltage_is_the_law_applied_to_the_estimate(cls):
     """The filter's readout K . x_hat (one more row of its product) is the law's product."""
-    law = StateFeedback(K, SEED_U0)
-    _, volts, estimates = _run(_lqg(fixed_gains), 300, 0.8, np.random.default_rng(7))
+    law = StateFeedback(K, PUBLISHED_U0)
+    _, volts, estimates = _run(_lqg(cls), 300, 0.8, np.random.default_rng(7))
     expected = [law.voltage(estimate, 0.8) for estimate in estimates]
     np.testing.assert_allclose(volts, expected, rtol=0, atol=1e-12)
 
 
-def test_readout_and_law_inputs_are_checked():
-    estimator = _estimator(fixed_gains=True)
+@pytest.mark.parametrize("cls", FILTERS)
+def test_readout_and_law_inputs_are_checked(cls):
+    estimator = _estimator(cls)
     assert estimator.readout == 0.0
     estimator.set_readout(K)
     assert estimator.readout == pytest.approx(K @ X_LIN, rel=1e-14)
     with pytest.raises(DesignError, match=r"gain must have shape \(4,\), got \(2,\)"):
         estimator.set_readout([1.0, 2.0])
-    law = StateFeedback(K, SEED_U0)
+    law = StateFeedback(K, PUBLISHED_U0)
     with pytest.raises(DesignError, match="r_ref must be a finite number, got nan"):
         law.from_product(0.0, float("nan"))
     with pytest.raises(DesignError, match="r_ref must be a finite number, got 'a'"):
         law.voltage(X_LIN, "a")
     with pytest.raises(DesignError, match="x must have finite entries"):
         law.voltage(np.array([0.0, np.inf, 0.5, 0.0]), 0.6)
+
+
+def test_state_feedback_has_no_estimate():
+    law = StateFeedback(K, PUBLISHED_U0)
+    assert law.estimate() is None
+    law.command(Observation(state=X_LIN), 0.6, 0.0)
+    assert law.estimate() is None
+
+
+@pytest.mark.parametrize("cls", FILTERS)
+def test_lqg_estimate_is_the_filters_x_hat(cls):
+    estimator = _estimator(cls)
+    lqg = LqgController(StateFeedback(K, PUBLISHED_U0), estimator)
+    assert lqg.estimator is estimator
+    x0 = np.array([0.01, 0.0, 0.45, 0.0])
+    lqg.reset(x0)
+    np.testing.assert_array_equal(lqg.estimate(), x0)
+    for k in range(25):
+        lqg.command(Observation(theta=0.01, r=0.46 if k % PERIOD == 0 else None), 0.5, 0.7)
+        np.testing.assert_array_equal(lqg.estimate(), estimator.x_hat)
+    assert not np.array_equal(lqg.estimate(), x0)
+    lqg.estimate()[:] = 0.0  # a copy: the filter's estimate is untouched
+    np.testing.assert_array_equal(lqg.estimate(), estimator.x_hat)
+    assert np.any(estimator.x_hat != 0.0)
+
+
+def test_lqg_reset_passes_p0_to_a_full_filter_only():
+    full = _lqg(MultiRateKalman)
+    full.reset(X_LIN, 2.0 * np.eye(4))
+    np.testing.assert_array_equal(full.estimator.P, 2.0 * np.eye(4))
+    fixed = _lqg(FixedGainKalman)
+    fixed.reset(X_LIN)
+    with pytest.raises(DesignError, match=r"P0 needs a MultiRateKalman estimator, got a Fixed"):
+        fixed.reset(X_LIN, np.eye(4))

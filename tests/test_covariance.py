@@ -6,12 +6,12 @@ import sys
 
 import numpy as np
 import pytest
-from seed_reference import SEED_A, SEED_B_COLUMN, SEED_K
+from published import PUBLISHED_A, PUBLISHED_B_COLUMN, PUBLISHED_K
 
-from bbmujoco.batch import make_batch
-from bbmujoco.covariance import monte_carlo, predict
-from bbmujoco.design import design
-from bbmujoco.plants import make_plant
+from bbmujoco.analysis.covariance import monte_carlo, predict
+from bbmujoco.analysis.design import design
+from bbmujoco.simulation.batch import make_batch
+from bbmujoco.simulation.models import make_plant
 from controllers import lyapunov_covariance
 
 
@@ -21,13 +21,13 @@ def designs(params):
 
 
 def test_lyapunov_with_the_seed_k_equals_an_independent_solution():
-    """Solve A_cl S + S A_cl' + B Sw B' = 0 by Kronecker vectorization; and the seed's Sigma."""
+    """Solve A_cl S + S A_cl' + B Sw B' = 0 by Kronecker vectorization; and the report's Sigma."""
     Sw = (0.01 * 4.0) ** 2
-    S = lyapunov_covariance(SEED_A, SEED_B_COLUMN, SEED_K, Sw)
-    Acl = SEED_A - SEED_B_COLUMN @ SEED_K[None, :]
+    S = lyapunov_covariance(PUBLISHED_A, PUBLISHED_B_COLUMN, PUBLISHED_K, Sw)
+    Acl = PUBLISHED_A - PUBLISHED_B_COLUMN @ PUBLISHED_K[None, :]
     eye = np.eye(4)
     vec = np.linalg.solve(
-        np.kron(eye, Acl) + np.kron(Acl, eye), -(SEED_B_COLUMN @ SEED_B_COLUMN.T * Sw).ravel()
+        np.kron(eye, Acl) + np.kron(Acl, eye), -(PUBLISHED_B_COLUMN @ PUBLISHED_B_COLUMN.T * Sw).ravel()
     )
     np.testing.assert_allclose(S, vec.reshape(4, 4), rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(np.diag(S), [6.2e-4, 0.11, 9.1e-6, 3.6e-6], rtol=0.02)

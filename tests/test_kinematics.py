@@ -2,8 +2,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from bbmujoco import kinematics as kin
-from bbmujoco.model import build_spec, compile_spec
+from bbmujoco.machine import kinematics as kin
+from bbmujoco.machine.model import build_spec, compile_spec
 
 THETA = np.linspace(-np.pi, np.pi, 73)
 

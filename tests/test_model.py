@@ -2,8 +2,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from bbmujoco import model as M
-from bbmujoco.params import BallBeamParams
+from bbmujoco.machine import model as M
+from bbmujoco.machine.params import BallBeamParams
 
 
 def _file_model(path):
@@ -85,7 +85,7 @@ def test_random_controls_raise_no_warnings(params, scene):
 
 
 def test_the_scene_floor_catches_a_ball_that_leaves_the_beam(params):
-    from bbmujoco.state import StateMap
+    from bbmujoco.machine.state import StateMap
 
     m = M.load_model(params, scene=True, motor="native")
     d = mujoco.MjData(m)

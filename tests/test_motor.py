@@ -2,9 +2,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from bbmujoco import motor, motor_test_rig
-from bbmujoco.model import Indices, load_model
-from bbmujoco.params import BallBeamParams
+from bbmujoco.machine import motor
+from bbmujoco.machine.model import Indices, load_model
+from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.study import motor_test_rig
 
 
 def _torque(m, d, voltage, speed):
@@ -57,11 +58,11 @@ def test_foreign_user_actuators_go_to_the_previous_callback():
         mujoco.set_mjcb_act_bias(None)
 
 
-@pytest.mark.parametrize("inertia", ["seed", "physical"])
+@pytest.mark.parametrize("inertia", ["published", "physical"])
 def test_e1_motor_alone_against_closed_form(inertia):
     p = BallBeamParams(motor_inertia_model=inertia)
     ref = motor_test_rig.closed_form(p)
-    assert ref.no_load_speed_rpm == pytest.approx(11880, rel=2e-3)  # seed: 11800
+    assert ref.no_load_speed_rpm == pytest.approx(11880, rel=2e-3)  # published: 11800
     assert ref.time_constant == pytest.approx(p.motor_inertia / p.kb, rel=1e-3)
     for kind in motor.MOTORS:
         step = motor_test_rig.simulate_mujoco(p, motor=kind)

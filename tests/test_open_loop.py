@@ -1,14 +1,14 @@
-"""Open-loop runs: MuJoCo against the analytic model, the seed's E2 and E5, loop closure."""
+"""Open-loop runs: MuJoCo against the analytic model, the report's E2 and E5, loop closure."""
 
 import math
 
 import numpy as np
 import pytest
 
-from bbmujoco.experiments import by_id
-from bbmujoco.operating_point import trim
-from bbmujoco.plants import make_plant
-from bbmujoco.sim import constant, simulate
+from bbmujoco.analysis.operating_point import trim
+from bbmujoco.simulation.loop import constant, simulate
+from bbmujoco.simulation.models import make_plant
+from bbmujoco.study.experiments import by_id
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def test_e5_gear_falls_and_ball_rolls_to_the_free_end(e5_runs):
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_e2_gear_falls_to_minus_half_pi_and_ball_rolls_off(params, model):
     out = by_id("E2").measure(params, model, True)
-    # the seed: 90 % of the fall in about 2/3 s
+    # the report: 90 % of the fall in about 2/3 s
     assert 0.4 < out.values["t90"] < 0.8
     run = out.runs["open_loop_v0"]
     assert not math.isnan(run.t_ball_off)
@@ -73,7 +73,7 @@ def test_native_and_callback_motor_agree_on_the_machine(params):
 
 
 def test_exact_kinematics_ode_is_closer_to_mujoco_at_large_angles(params):
-    """E2 swings the gear to -pi/2, where the seed's closed-form linkage is off by mrad."""
+    """E2 swings the gear to -pi/2, where the report's closed-form linkage is off by mrad."""
     runs = {
         k: simulate(make_plant("ode", params, kinematics=k), constant(0.0), [0, 0, 0.5, 0], 1.5)
         for k in ("closed-form", "exact")

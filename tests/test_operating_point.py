@@ -1,19 +1,14 @@
-"""Trim and linearization on both models against the seed's table (SPEC 5)."""
+"""Trim and linearization on both models against the report's table (SPEC 5)."""
 
 import numpy as np
 import pytest
-from seed_reference import SEED_A, SEED_B_COLUMN, SEED_U0
+from published import PUBLISHED_A, PUBLISHED_B_COLUMN, PUBLISHED_U0
 
-from bbmujoco.analytic import jacobian
-from bbmujoco.errors import UserError
-from bbmujoco.operating_point import (
-    finite_difference_jacobian,
-    linearize,
-    output_matrix,
-    transition_fd_minimal,
-    trim,
-)
-from bbmujoco.plants import make_plant
+from bbmujoco.analysis.operating_point import linearize, trim
+from bbmujoco.errors import TrimNotConverged, UserError
+from bbmujoco.machine.analytic import jacobian
+from bbmujoco.simulation.models import make_plant
+from bbmujoco.simulation.plant import centred_jacobian
 from controllers.discretize import zoh
 
 
@@ -30,9 +25,9 @@ def lins(plants):
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_seed_table_at_mid_beam(lins, model):
     lin = lins[model]
-    assert lin.u0 == pytest.approx(SEED_U0, rel=1e-3)
-    np.testing.assert_allclose(lin.A, SEED_A, rtol=0.01, atol=0.01)
-    np.testing.assert_allclose(lin.B, SEED_B_COLUMN, rtol=0.01, atol=0.01)
+    assert lin.u0 == pytest.approx(PUBLISHED_U0, rel=1e-3)
+    np.testing.assert_allclose(lin.A, PUBLISHED_A, rtol=0.01, atol=0.01)
+    np.testing.assert_allclose(lin.B, PUBLISHED_B_COLUMN, rtol=0.01, atol=0.01)
     unstable = lin.eigenvalues[0]
     assert unstable.real == pytest.approx(0.68, abs=0.01) and unstable.imag == 0
     np.testing.assert_allclose(
@@ -52,7 +47,7 @@ def test_rolling_ball_has_no_r_dot_damping(lins):
 def test_analytic_jacobian_against_finite_differences(params, kinematics):
     ode = make_plant("ode", params, kinematics=kinematics)
     for x, u in [([0, 0, 0.5, 0], 0.69), ([0.6, 2.0, 0.3, -0.4], 1.2), ([-2.2, -6, 0.9, 0.7], -2)]:
-        A_fd, B_fd = finite_difference_jacobian(ode, x, u, 1e-6)
+        A_fd, B_fd = centred_jacobian(ode.derivative, x, u, 1e-6)
         A, B = jacobian(params, x, u, kinematics)
         np.testing.assert_allclose(A, A_fd, rtol=1e-6, atol=1e-6)
         np.testing.assert_allclose(B, B_fd, rtol=1e-6, atol=1e-7)
@@ -76,14 +71,14 @@ def test_finite_differences_stable_over_two_decades(plants, lins):
     mj = plants["mujoco"]
     lin = lins["mujoco"]
     for eps in (1e-5, 1e-7):
-        A, B = finite_difference_jacobian(mj, lin.x0, lin.u0, eps)
+        A, B = mj.jacobian(lin.x0, lin.u0, eps)
         np.testing.assert_allclose(A, lin.A, rtol=1e-4, atol=5e-4)
         np.testing.assert_allclose(B, lin.B, rtol=1e-5, atol=1e-5)
 
 
 def test_output_matrix_from_sensordata(plants, lins):
     lin = lins["mujoco"]
-    C = output_matrix(plants["mujoco"], lin.x0, lin.u0)
+    C = plants["mujoco"].output_matrix(lin.x0, lin.u0)
     np.testing.assert_allclose(C, [[1, 0, 0, 0], [0, 0, 1, 0]], atol=1e-6)
 
 
@@ -91,7 +86,7 @@ def test_discrete_form_against_mjd_transition_fd(plants, lins):
     """One 1 ms physics step, reduced to [theta, theta_dot, r, r_dot], against exp(A dt)."""
     lin = lins["mujoco"]
     dt = plants["mujoco"].timestep
-    Ad_mj, Bd_mj = transition_fd_minimal(plants["mujoco"], lin.x0, lin.u0)
+    Ad_mj, Bd_mj = plants["mujoco"].transition_fd(lin.x0, lin.u0)
     Ad, Bd = zoh(lin.A, lin.B, dt)
     # as continuous-time rates: (Ad - I)/dt ~ A + O(dt A^2)
     rate_mj, rate = (Ad_mj - np.eye(4)) / dt, (Ad - np.eye(4)) / dt
@@ -108,14 +103,14 @@ def test_trim_outside_the_beam_is_refused(plants, r):
 
 
 def test_trim_that_cannot_converge(plants):
-    with pytest.raises(UserError, match="did not converge"):
+    with pytest.raises(TrimNotConverged, match="did not converge"):
         trim(plants["ode"], 0.5, tol=0.0, max_iter=2)
 
 
 def test_mujocos_extra_ball_terms_are_the_spin_coupling(params, lins):
-    """MuJoCo's r_dd row carries (J/R)(d/L) theta_dd / (M + J/R^2) more than the seed's ODE.
+    """MuJoCo's r_dd row carries (J/R)(d/L) theta_dd / (M + J/R^2) more than the report's ODE.
 
-    A rolling ball's spin follows the beam's turn; the seed's model drops that inertial
+    A rolling ball's spin follows the beam's turn; the report's model drops that inertial
     coupling. It is why MuJoCo's A[3, 1], A[3, 2], B[3] (and so the small cross gains of the
     observer) are not zero.
     """

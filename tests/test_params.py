@@ -3,7 +3,7 @@ import math
 import pytest
 
 from bbmujoco.errors import UserError
-from bbmujoco.params import BallBeamParams, load_params
+from bbmujoco.machine.params import BallBeamParams, load_params
 
 
 def test_derived_motor_constants_match_spec(params):
@@ -33,13 +33,15 @@ def test_toml_overrides(tmp_path):
 @pytest.mark.parametrize(
     "text, match",
     [
-        ("ball_mass = -1\n", r"ball_mass must be a finite number > 0, got -1"),
+        ("ball_mass = -1\n", r"ball_mass must be in \[0.0001, 100\], got -1"),
+        ("beam_length = 1e308\n", r"beam_length must be in \[0.05, 10\], got 1e\+308"),
+        ("ball_inertia = 1e-3\n", r"ball_inertia must be at most that of a hollow ball"),
         ("ball_mas = 1\n", r"unknown parameter 'ball_mas'"),
-        ("gearbox_efficiency = 1.5\n", r"gearbox_efficiency must be in \(0, 1\]"),
-        ("gearbox_efficiency = 0\n", r"gearbox_efficiency must be in \(0, 1\]"),
-        ("lever_inertia = 0\n", r"lever_inertia must be a finite number > 0"),
+        ("gearbox_efficiency = 1.5\n", r"gearbox_efficiency must be in \[0.001, 1\]"),
+        ("gearbox_efficiency = 0\n", r"gearbox_efficiency must be in \[0.001, 1\]"),
+        ("lever_inertia = 0\n", r"lever_inertia must be in \[1e-10, 1000\]"),
         ('beam_length = "long"\n', r"beam_length must be a number"),
-        ('motor_inertia_model = "g3"\n', r"motor_inertia_model must be one of seed, physical"),
+        ('motor_inertia_model = "g3"\n', r"motor_inertia_model must be one of published, physical"),
         ("gear_length = 0.15\n", r"four-bar does not close over the whole gear turn"),
         ("ball_mass = [\n", r"cannot be read"),
         ("beam_length = 1.5\n", r"beam_inertia must exceed beam_mass"),
@@ -68,8 +70,8 @@ def test_params_are_frozen(params):
         ('gearbox_efficiency = "0.5"\n', "gearbox_efficiency must be a number"),
         ('gearbox_inertia = "x"\n', "gearbox_inertia must be a number"),
         ("gearbox_inertia = true\n", "gearbox_inertia must be a number"),
-        ("encoder_counts = 0\n", "encoder_counts must be an integer >= 1"),
-        ("encoder_counts = 1.5\n", "encoder_counts must be an integer >= 1"),
+        ("encoder_counts = 0\n", r"encoder_counts must be in \[1, 1.67772e\+07\]"),
+        ("encoder_counts = 1.5\n", "encoder_counts must be an integer"),
         ("ball_mass = 0.2\n[params]\nbeam_mass = 0.3\n", "beside its \\[params\\] table"),
     ],
 )
@@ -81,7 +83,7 @@ def test_every_parameter_is_type_checked(tmp_path, text, match):
 
 
 def test_encoder_counts_set_the_encoder_quantum(tmp_path):
-    from bbmujoco.sensors import SensorConfig
+    from bbmujoco.simulation.sensors import SensorConfig
 
     f = tmp_path / "fine.toml"
     f.write_text("encoder_counts = 27136\n")  # 512 counts on the motor, behind the 53:1 box

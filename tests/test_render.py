@@ -10,8 +10,8 @@ import pytest
 
 from bbmujoco.cli import main
 from bbmujoco.errors import UserError
-from bbmujoco.render import Replayer, frame_times, parse_size
-from bbmujoco.run import Run
+from bbmujoco.rendering.replay import Replayer, frame_times
+from bbmujoco.simulation.run import Run
 
 
 @pytest.fixture(scope="module")
@@ -88,10 +88,22 @@ def test_a_ball_off_the_beam_falls_to_the_floor(params, tmp_path):
     assert balls[-1, 1] == pytest.approx(-0.4 + params.ball_radius)
 
 
-@pytest.mark.parametrize("text", ["640", "640x", "axb", "641x360", "640x361", "8x8"])
-def test_bad_sizes(text):
-    with pytest.raises(UserError):
-        parse_size(text)
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("640", "--size: must be WIDTHxHEIGHT"),
+        ("640x", "--size: must be WIDTHxHEIGHT"),
+        ("axb", "--size: must be WIDTHxHEIGHT"),
+        ("641x360", "frame size needs even width and height"),
+        ("640x361", "frame size needs even width and height"),
+        ("8x8", "frame size needs even width and height of at least 16 pixels"),
+    ],
+)
+def test_bad_sizes(tmp_path, capsys, closed_loop_run, text, message):
+    out = tmp_path / "x.mp4"
+    assert main(["animate", str(closed_loop_run), "--out", str(out), "--size", text]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
 
 
 def _cli(*args, env=None):

@@ -2,10 +2,10 @@
 
 import imageio.v3 as iio
 import pytest
-from seed_reference import SEED_U0
+from published import PUBLISHED_U0
 
 from bbmujoco.cli import main
-from bbmujoco.experiments import EXPERIMENTS
+from bbmujoco.study.experiments import EXPERIMENTS
 
 
 def test_reproduce_quick_writes_the_report(tmp_path, capsys):
@@ -15,12 +15,12 @@ def test_reproduce_quick_writes_the_report(tmp_path, capsys):
     for exp in EXPERIMENTS:
         assert f"## {exp.id}:" in report
     assert len(list((out / "data").glob("*.npz"))) >= 6
-    # the trim row: ours from both models beside the seed's, within 0.1 %
+    # the trim row: ours from both models beside the report's, within 0.1 %
     trim_row = next(line for line in report.splitlines() if line.startswith("| u0 at r = 0.5"))
     cells = trim_row.split("|")
-    assert str(SEED_U0) in cells[2]
+    assert str(PUBLISHED_U0) in cells[2]
     for cell in cells[3:5]:
-        assert float(cell) == pytest.approx(SEED_U0, rel=1e-3)
+        assert float(cell) == pytest.approx(PUBLISHED_U0, rel=1e-3)
     figures = sorted((out / "figures").glob("*.png"))
     assert len(figures) >= 14
     assert {f"{e}.mp4" for e in ("E2", "E10", "E14")} <= {

@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from bbmujoco.model import load_model
-from bbmujoco.state import StateMap
+from bbmujoco.machine.model import load_model
+from bbmujoco.machine.state import StateMap
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,124 @@
+"""Controller design on a model: linearize it, then LQR, Kalman observer and LQG.
+
+The gains are computed from the linearization of the chosen model (MuJoCo or analytic) at
+the chosen ball position, and the sensor and noise intensities from the sensor model: none
+is typed in.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from bbmujoco.analysis.operating_point import Linearization, linearize
+from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.simulation.plant import Plant
+from bbmujoco.simulation.sensors import DESIGN_NOISE, SensorConfig, motor_noise_intensity
+from controllers import (
+    C_MEASURED,
+    FixedGainKalman,
+    LqgController,
+    LqrDesign,
+    ObserverDesign,
+    StateFeedback,
+    design_dlqr,
+    design_lqe,
+    design_lqr,
+)
+
+#: The report's final weights: R1 = diag(1, 0, 4, 0), rho = 0.1 (SPEC 4.5).
+FINAL_Q = (1.0, 0.0, 4.0, 0.0)
+FINAL_RHO = 0.1
+GAINS = ("continuous", "discrete")
+
+
+@dataclass(frozen=True)
+class Design:
+    """A controller design about one operating point.
+
+    Attributes
+    ----------
+    lin : Linearization
+        The model's linearization (x0, u0, A, B, C).
+    lqr : LqrDesign
+        The LQR gain that runs: continuous (the report's) or discrete at the control period.
+    lqr_continuous : LqrDesign
+        The continuous LQR (the report's ``lqr``), for reference.
+    observer : ObserverDesign
+        The continuous Kalman observer (the report's ``Ko``) for the sensor intensities.
+    sensors : SensorConfig
+        The sensors the observer is designed for.
+    Sw : float
+        Motor-noise intensity the observers assume, V^2 s.
+    """
+
+    lin: Linearization
+    lqr: LqrDesign
+    lqr_continuous: LqrDesign
+    observer: ObserverDesign
+    sensors: SensorConfig
+    Sw: float
+
+    def state_feedback(self) -> StateFeedback:
+        """The law u = u0 - K (x - x_ref) on the true state."""
+        return StateFeedback(self.lqr.K, self.lin.u0)
+
+    def lqg(self, p: BallBeamParams) -> LqgController:
+        """The multi-rate Kalman filter (encoder every period, delayed ultrasonic) feeding K.
+
+        The filter runs on its periodic steady-state gains, as a rig's would: started in
+        that steady state it gives the full filter's estimates (a test holds them equal).
+        """
+        s = self.sensors
+        estimator = FixedGainKalman(
+            self.lin.A,
+            self.lin.B,
+            s.control_period,
+            self.Sw,
+            s.encoder_variance(),
+            s.ultrasonic_variance(p),
+            r_period_steps=s.steps(s.ultrasonic_period),
+            r_delay_steps=s.steps(s.ultrasonic_delay),
+            x_lin=self.lin.x0,
+            u_lin=self.lin.u0,
+        )
+        return LqgController(self.state_feedback(), estimator)
+
+
+def design(
+    plant: Plant,
+    r: float,
+    q: Sequence[float] = FINAL_Q,
+    rho: float = FINAL_RHO,
+    *,
+    gain: str = "continuous",
+    sensors: SensorConfig | None = None,
+    noise: float = DESIGN_NOISE,
+) -> Design:
+    """Linearize ``plant`` at ``r`` and design LQR (weights q, rho) and the Kalman observer.
+
+    Raises
+    ------
+    controllers.DesignError
+        For bad weights or an uncontrollable or undetectable model.
+    """
+    if gain not in GAINS:
+        raise ValueError(f"gain must be one of {', '.join(GAINS)}, got {gain!r}")
+    sensors = sensors or SensorConfig.for_params(plant.params)
+    lin = linearize(plant, r)
+    lqr_c = design_lqr(lin.A, lin.B, q, rho)
+    lqr = (
+        lqr_c if gain == "continuous" else design_dlqr(lin.A, lin.B, q, rho, sensors.control_period)
+    )
+    Sw = motor_noise_intensity(plant.params, noise)
+    observer = design_lqe(lin.A, lin.B, C_MEASURED, Sw, sensors.intensities(plant.params))
+    return Design(lin=lin, lqr=lqr, lqr_continuous=lqr_c, observer=observer, sensors=sensors, Sw=Sw)
+
+
+def eigen_pairs(values: np.ndarray) -> list[list[float]]:
+    """Eigenvalues as [re, im] pairs (JSON), sorted by decreasing real part."""
+    values = np.asarray(values)
+    order = np.lexsort((values.imag, -values.real))
+    return [[float(v.real), float(v.imag)] for v in values[order]]

@@ -1,0 +1,85 @@
+"""``bbmujoco trim``, ``linearize`` and ``design``: the model at one ball position."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from bbmujoco.analysis.design import eigen_pairs
+from bbmujoco.analysis.operating_point import linearize, trim
+from bbmujoco.cli import arguments as a
+from bbmujoco.machine.params import load_params
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``trim``, ``linearize`` and ``design``."""
+    for name, func, text in (
+        ("trim", run_trim, "trim voltage at a ball position"),
+        ("linearize", run_linearize, "A, B, C and eigenvalues about the trimmed point"),
+        ("design", run_design, "LQR and Kalman observer gains"),
+    ):
+        p = sub.add_parser(name, help=text)
+        a.add_params(p)
+        a.add_model(p)
+        if name == "design":
+            a.add_design(p)
+        p.add_argument("--r", type=a.finite, default=0.5, help="ball position, m")
+        a.add_json(p)
+        p.set_defaults(func=func)
+
+
+def _trim_json(model: str, r: float, u0: float, x0: np.ndarray) -> dict:
+    return {"model": model, "r": r, "u0": u0, "x0": x0.tolist()}
+
+
+def run_trim(args: argparse.Namespace) -> int:
+    """Trim voltage holding the beam level with the ball at rest at ``--r``."""
+    p = load_params(args.params)
+    op = trim(a.nonlinear_plant(args, p, args.model), args.r)
+    if args.json:
+        print(json.dumps(_trim_json(args.model, op.r, op.u0, op.x0)))
+    else:
+        print(f"{args.model}: trim at r = {op.r} m: u0 = {op.u0:.6f} V")
+    return 0
+
+
+def run_linearize(args: argparse.Namespace) -> int:
+    """Continuous-time A, B (and C) about the trimmed point at ``--r``."""
+    p = load_params(args.params)
+    lin = linearize(a.nonlinear_plant(args, p, args.model), args.r)
+    ev = eigen_pairs(lin.eigenvalues)
+    if args.json:
+        doc = _trim_json(args.model, lin.r, lin.u0, lin.x0)
+        doc.update(A=lin.A.tolist(), B=lin.B.tolist(), C=lin.C.tolist(), eigenvalues=ev)
+        print(json.dumps(doc))
+        return 0
+    with np.printoptions(precision=5, suppress=True, linewidth=100):
+        print(f"{args.model}: linearized at r = {lin.r} m, u0 = {lin.u0:.6f} V")
+        print(f"A =\n{lin.A}\nB =\n{lin.B}\nC =\n{lin.C}\neigenvalues = {lin.eigenvalues}")
+    return 0
+
+
+def run_design(args: argparse.Namespace) -> int:
+    """LQR gain and Kalman observer gain on a model's linearization."""
+    p = load_params(args.params)
+    d = a.design_at(args, p, args.r)
+    doc = {
+        "model": args.model,
+        "r": args.r,
+        "K": d.lqr.K.tolist(),
+        "L": d.observer.L.tolist(),
+        "closed_loop_eigenvalues": eigen_pairs(d.lqr.closed_loop_eigenvalues),
+        "observer_eigenvalues": eigen_pairs(d.observer.closed_loop_eigenvalues),
+        "gain": args.gain,
+    }
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    with np.printoptions(precision=5, suppress=True, linewidth=100):
+        print(f"{args.model}: design at r = {args.r} m, q = {args.q}, rho = {args.rho}")
+        print(f"K = {d.lqr.K}\nL =\n{d.observer.L}")
+        print(f"closed-loop eigenvalues = {d.lqr.closed_loop_eigenvalues}")
+        print(f"observer eigenvalues = {d.observer.closed_loop_eigenvalues}")
+    return 0

@@ -1,0 +1,78 @@
+"""The report's analytic ODE integrated by fixed-step RK4, behind the Plant interface."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bbmujoco.errors import SimulationDiverged
+from bbmujoco.machine import analytic
+from bbmujoco.machine.kinematics import KINEMATICS
+from bbmujoco.machine.params import BallBeamParams
+from controllers import C_MEASURED
+
+
+class AnalyticPlant:
+    """The report's ODE integrated by fixed-step fourth-order Runge-Kutta.
+
+    Parameters
+    ----------
+    params : BallBeamParams
+        Parameters.
+    kinematics : {"closed-form", "exact"}
+        The report's closed-form linkage (default, reproduces its tables) or the exact one.
+    timestep : float
+        Integration step, s.
+    """
+
+    def __init__(
+        self, params: BallBeamParams, kinematics: str = "closed-form", timestep: float = 0.001
+    ) -> None:
+        if kinematics not in KINEMATICS:
+            raise ValueError(f"kinematics must be one of {', '.join(KINEMATICS)}")
+        self.params = params
+        self.kinematics = kinematics
+        self.timestep = timestep
+        self._x = np.zeros(4)
+        self._steps = 0
+
+    def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
+        """Set the state at t = 0 (``voltage`` is unused: the ODE has no actuator state)."""
+        self._x = np.asarray(x0, dtype=float).copy()
+        self._steps = 0
+
+    def derivative(self, x: ArrayLike, voltage: float) -> NDArray[np.float64]:
+        """The ODE's right-hand side at ``x`` under ``voltage``."""
+        return analytic.derivatives(self.params, x, voltage, self.kinematics)
+
+    def jacobian(
+        self, x: ArrayLike, voltage: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The ODE's derived Jacobian (A, B) at ``(x, voltage)``."""
+        return analytic.jacobian(self.params, x, voltage, self.kinematics)
+
+    def output_matrix(self, x: ArrayLike, voltage: float) -> NDArray[np.float64]:
+        """The ideal sensors' C: the encoder reads theta, the ultrasonic r."""
+        return C_MEASURED.copy()
+
+    def advance(self, voltage: float, nsteps: int) -> None:
+        """Integrate ``nsteps`` RK4 steps at constant ``voltage``."""
+        with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
+            x = analytic.rk4(lambda s: self.derivative(s, voltage), self._x, self.timestep, nsteps)
+        if not np.all(np.isfinite(x)):
+            raise SimulationDiverged(f"the analytic model diverged at t={self.time:.3f} s")
+        self._x = x
+        self._steps += nsteps
+
+    def state(self) -> NDArray[np.float64]:
+        """The current state (a copy)."""
+        return self._x.copy()
+
+    def diagnostics(self) -> dict[str, float]:
+        """None: the ODE has no constraint to watch."""
+        return {}
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self._steps * self.timestep

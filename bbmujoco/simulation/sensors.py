@@ -1,0 +1,137 @@
+"""Sensor and motor-noise models of the rig (SPEC 4.6, 4.7, 7), all seeded.
+
+* Encoder on the gear: quantized to ``encoder_quantum`` (round to the nearest count, so the
+  error is uniform over one count), read every control period.
+* Ultrasonic ball sensor: every ``ultrasonic_period`` it delivers the ball position of
+  ``ultrasonic_delay`` earlier (its response time), plus a uniform error of total width
+  ``ultrasonic_error`` (the report: 1 % of the beam), quantized to its resolution.
+* Motor noise: band-limited white noise added to the voltage, a new Gaussian sample every
+  ``hold`` seconds with variance Sw / hold, Sw = (fraction * rated voltage)^2 V^2 s.
+
+The white-noise intensities a continuous observer is designed for are the per-sample
+variances times the sampling period: Sv = diag(q^2/12 * T_enc, width^2/12 * T_us).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bbmujoco.errors import UserError
+from bbmujoco.machine.params import BallBeamParams
+from controllers import ENCODER_QUANTUM, quantization_variance
+
+#: The control period and the encoder's sampling period, s (100 Hz).
+CONTROL_PERIOD = 0.01
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Timing and resolution of the encoder and the ultrasonic sensor (SI units).
+
+    Attributes
+    ----------
+    encoder_quantum : float
+        One encoder count at the gear, rad (the report: 2 pi / 512).
+    control_period : float
+        Encoder sampling and control period, s.
+    ultrasonic_period : float
+        Ultrasonic sampling period, s.
+    ultrasonic_delay : float
+        Ultrasonic response time, s (a pure delay).
+    ultrasonic_resolution : float
+        Ultrasonic resolution, m.
+    ultrasonic_error_fraction : float
+        Total width of the uniform ultrasonic error as a fraction of the beam length.
+    """
+
+    encoder_quantum: float = ENCODER_QUANTUM
+    control_period: float = CONTROL_PERIOD
+    ultrasonic_period: float = 0.1
+    ultrasonic_delay: float = 0.11
+    ultrasonic_resolution: float = 0.36e-3
+    ultrasonic_error_fraction: float = 0.01
+
+    @classmethod
+    def for_params(cls, p: BallBeamParams) -> SensorConfig:
+        """The report's sensors with the encoder resolution of ``p`` (its ``encoder_counts``)."""
+        return cls(encoder_quantum=2.0 * math.pi / p.encoder_counts)
+
+    def steps(self, period: float) -> int:
+        """Whole control periods in ``period``."""
+        n = round(period / self.control_period)
+        if n < 0 or not math.isclose(n * self.control_period, period, abs_tol=1e-12):
+            raise UserError(
+                f"sensor period {period} s is not a whole number of {self.control_period} s"
+            )
+        return n
+
+    def encoder_variance(self) -> float:
+        """Variance of one encoder reading, rad^2 (uniform over a count)."""
+        return quantization_variance(self.encoder_quantum)
+
+    def ultrasonic_variance(self, p: BallBeamParams) -> float:
+        """Variance of one ultrasonic reading, m^2 (uniform error; the report's 8.3e-6)."""
+        return quantization_variance(self.ultrasonic_error_fraction * p.beam_length)
+
+    def intensities(self, p: BallBeamParams) -> NDArray[np.float64]:
+        """White-noise intensities [encoder, ultrasonic] for a continuous observer."""
+        return np.array(
+            [
+                self.encoder_variance() * self.control_period,
+                self.ultrasonic_variance(p) * self.ultrasonic_period,
+            ]
+        )
+
+
+#: Motor-noise samples are held this long, s (the report's Sw_time).
+NOISE_HOLD = 0.006
+#: The observer is designed for the report's 1 % motor noise.
+DESIGN_NOISE = 0.01
+
+
+def motor_noise_intensity(p: BallBeamParams, fraction: float) -> float:
+    """Sw = (fraction * rated voltage)^2, V^2 s."""
+    return (fraction * p.rated_voltage) ** 2
+
+
+class SensorModel:
+    """Produces the rig's readings from the true state, one control period at a time.
+
+    Parameters
+    ----------
+    p : BallBeamParams
+        Parameters (beam length, for the ultrasonic error).
+    config : SensorConfig
+        Timing and resolution.
+    rng : numpy.random.Generator
+        Source of the ultrasonic error.
+    """
+
+    def __init__(self, p: BallBeamParams, config: SensorConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self.rng = rng
+        self.half_width = 0.5 * config.ultrasonic_error_fraction * p.beam_length
+        self._quantum = config.encoder_quantum
+        self.period_steps = max(config.steps(config.ultrasonic_period), 1)
+        self.delay_steps = config.steps(config.ultrasonic_delay)
+
+    def read(self, k: int, theta: float, r_history: Sequence[float]) -> tuple[float, float | None]:
+        """The readings at control step ``k``: encoder (rad) and ultrasonic (m, or None).
+
+        The encoder reads gear angle ``theta``; the ultrasonic delivers a reading only every
+        ``period_steps`` steps, of ``r_history[k - delay_steps]``: ``r_history[j]`` is the
+        true r at step j (j <= k), and before the run it is r at step 0.
+        """
+        q = self._quantum
+        encoder = q * round(theta / q)
+        if k % self.period_steps:
+            return encoder, None
+        r_seen = r_history[max(k - self.delay_steps, 0)]
+        noisy = r_seen + self.rng.uniform(-self.half_width, self.half_width)
+        res = self.config.ultrasonic_resolution
+        return encoder, res * round(noisy / res) if res > 0 else noisy

@@ -1,0 +1,167 @@
+"""One figure builder per experiment: outcomes of both models in, PNG files out.
+
+Each builder takes ``{"ode": Outcome, "mujoco": Outcome}`` and the figure folder and returns
+the paths it wrote; :mod:`bbmujoco.study.experiments` names the builder of each experiment.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from bbmujoco.rendering.plots import bar_figure, curve_figure, state_figure
+from bbmujoco.study.definitions import STATE_NAMES, Outcome, Quantity
+from bbmujoco.study.motor_test_rig import RPM_PER_RAD_S
+from bbmujoco.study.published import (
+    PUBLISHED_LYAPUNOV,
+    PUBLISHED_NOISE_10PCT,
+    PUBLISHED_SIMULINK,
+)
+
+Outcomes = dict[str, Outcome]
+LABEL = {"ode": "analytic", "mujoco": "MuJoCo"}
+
+
+def compare_models(run_name: str, title: str, with_linear: str | None = None, **kw):
+    """A builder overlaying run ``run_name`` of both models (and a linear run of MuJoCo's)."""
+
+    def build(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+        runs = [(LABEL[m], o.runs[run_name]) for m, o in outcomes.items()]
+        if with_linear:
+            runs.append(("linear", outcomes["mujoco"].runs[with_linear]))
+        return [state_figure(runs, f"{exp_id}: {title}", folder / f"{exp_id}.png", **kw)]
+
+    return build
+
+
+def sweep(title: str):
+    """A builder of a rho sweep on MuJoCo (one line per rho)."""
+
+    def build(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+        runs = [(name.replace("rho", "ρ = "), run) for name, run in outcomes["mujoco"].runs.items()]
+        return [state_figure(runs, f"{exp_id}: {title} (MuJoCo)", folder / f"{exp_id}.png")]
+
+    return build
+
+
+def motor(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E1: speed against time of the unloaded motor, both inertia models."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for ax, inertia in zip(axes, ("published", "physical"), strict=True):
+        for model, outcome in outcomes.items():
+            run = outcome.runs[f"step_{inertia}"]
+            style = "-" if model == "mujoco" else "--"
+            rpm = run.x[:, 1] * run.meta["gear_ratio"] * RPM_PER_RAD_S
+            ax.plot(1e3 * run.t, rpm, style, label=LABEL[model])
+        ax.set_xlabel("t (ms)")
+        ax.set_ylabel("motor speed (rpm)")
+        ax.set_title(f"{inertia} motor inertia")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"{exp_id}: the motor alone on a 4 V step")
+    fig.tight_layout()
+    out = folder / f"{exp_id}.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return [out]
+
+
+def trim_curve(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E3: trim voltage over r."""
+    curves = {LABEL[m]: o.runs["trim_curve"].u for m, o in outcomes.items()}
+    r = outcomes["ode"].runs["trim_curve"].t
+    out = folder / f"{exp_id}.png"
+    return [curve_figure(r, curves, "r (m)", "trim voltage u0 (V)", f"{exp_id}: trim", out)]
+
+
+def linearization(quantities: tuple[Quantity, ...]):
+    """A builder of E6's bars: the entries of A, B and the eigenvalues beside the report's.
+
+    ``quantities`` are the experiment's (the published values are numbers); A33, zero in
+    the report, has no bar on the log scale.
+    """
+    shown = [q for q in quantities if q.key != "A33"]
+
+    def build(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+        labels = [q.label.split(",")[0] for q in shown]
+        series = {"published": [abs(float(q.published)) for q in shown]}
+        for m, o in outcomes.items():
+            series[LABEL[m]] = [abs(o.values[q.key]) for q in shown]
+        out = folder / f"{exp_id}.png"
+        title = f"{exp_id}: A, B, eigenvalues"
+        return [bar_figure(labels, series, "magnitude", title, out, log=True)]
+
+    return build
+
+
+def covariance(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E11: each diagonal entry over the sampled prediction, with the Monte Carlo interval."""
+    mj = outcomes["mujoco"].values
+    labels = ["θ", "θ̇", "r", "ṙ"]
+    sampled = [mj[f"sampled_{n}"] for n in STATE_NAMES]
+    series = {
+        "continuous Lyapunov": [
+            mj[f"lyapunov_{n}"] / s for n, s in zip(STATE_NAMES, sampled, strict=True)
+        ],
+        "published Lyapunov": [
+            float(v) / s for v, s in zip(PUBLISHED_LYAPUNOV, sampled, strict=True)
+        ],
+        "published Simulink": [
+            float(v) / s for v, s in zip(PUBLISHED_SIMULINK, sampled, strict=True)
+        ],
+    }
+    errors = {}
+    for m, o in outcomes.items():
+        name = f"Monte Carlo {LABEL[m]}"
+        series[name] = [o.values[f"ratio_{n}"] for n in STATE_NAMES]
+        errors[name] = [o.values[f"ci_{n}"] / s for n, s in zip(STATE_NAMES, sampled, strict=True)]
+    out = folder / f"{exp_id}.png"
+    title = f"{exp_id}: variances over the sampled-loop prediction (1 % noise)"
+    return [bar_figure(labels, series, "variance / sampled prediction", title, out, errors=errors)]
+
+
+def noise_levels(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E12: the noisy closed loop at 1 % and 10 % (MuJoCo) and the standard deviations."""
+    mj = outcomes["mujoco"]
+    runs = [(name.replace("noise_", "") + " noise", run) for name, run in mj.runs.items()]
+    paths = [state_figure(runs, f"{exp_id}: motor noise (MuJoCo)", folder / f"{exp_id}.png")]
+    labels = ["std r (mm)", "std θ (deg)", "std V (V)"]
+    series = {"published 10 %": list(PUBLISHED_NOISE_10PCT)}
+    for m, o in outcomes.items():
+        v = o.values
+        series[f"{LABEL[m]} 10 %"] = [
+            v["std_r_mm_10pct"],
+            v["std_theta_deg_10pct"],
+            v["std_u_10pct"],
+        ]
+        series[f"{LABEL[m]} 1 %"] = [v["std_r_mm_1pct"], v["std_theta_deg_1pct"], v["std_u_1pct"]]
+    title = f"{exp_id}: standard deviations under motor noise"
+    paths.append(bar_figure(labels, series, "value", title, folder / f"{exp_id}_std.png"))
+    return paths
+
+
+def linear_vs_nonlinear(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E10: each step on MuJoCo, the analytic model and MuJoCo's linearization."""
+    paths = []
+    for tag in ("0.5_0.6", "0.2_0.8"):
+        runs = [(LABEL[m], o.runs[f"step_{tag}"]) for m, o in outcomes.items()]
+        runs.append(("linear", outcomes["mujoco"].runs[f"step_{tag}_linear"]))
+        title = f"{exp_id}: final LQR, step {tag.replace('_', ' → ')} m"
+        paths.append(state_figure(runs, title, folder / f"{exp_id}_{tag}.png"))
+    return paths
+
+
+def observer(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E13: true states, estimates and the ultrasonic readings (MuJoCo)."""
+    run = outcomes["mujoco"].runs["lqg"]
+    title = f"{exp_id}: Kalman observer, step 0.5 → 0.8 m (MuJoCo)"
+    return [state_figure([("MuJoCo", run)], title, folder / f"{exp_id}.png", show_estimate=True)]
+
+
+def lqg_vs_lqr(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E14: output feedback against state feedback (MuJoCo)."""
+    mj = outcomes["mujoco"]
+    runs = [("LQG (output feedback)", mj.runs["lqg"]), ("LQR (state feedback)", mj.runs["lqr"])]
+    title = f"{exp_id}: output against state feedback (MuJoCo, 1 % noise)"
+    return [state_figure(runs, title, folder / f"{exp_id}.png")]

@@ -1,0 +1,159 @@
+"""``bbmujoco reproduce``: run every experiment on both models and write ``report.md``."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from bbmujoco.errors import OutputPathError
+from bbmujoco.files import atomic_folder, probe_folder
+from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.progress import progress_bar
+from bbmujoco.study.definitions import Experiment, Outcome
+from bbmujoco.study.experiments import EXPERIMENTS
+
+MODELS = ("ode", "mujoco")
+
+
+def _fmt(value: float) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "—"
+    if 1e3 <= abs(value) < 1e7:
+        return f"{value:.0f}"  # rpm and friends: whole numbers, not 1.188e+04
+    return f"{value:.4g}"
+
+
+def _cell(text: str) -> str:
+    """A table cell's text in GitHub-flavoured Markdown: a bare ``|`` would start a new cell."""
+    return text.replace("|", "\\|")
+
+
+def _section(
+    exp: Experiment, outcomes: dict[str, Outcome], figures: list[Path], video: Path | None
+) -> list[str]:
+    heading = f"## {exp.id}: {exp.title} (report Fig. {exp.published_figure})"
+    lines = [heading, "", exp.description, ""]
+    lines += ["| quantity | published | analytic | MuJoCo |", "|---|---|---|---|"]
+    for q in exp.quantities:
+        cells = [_fmt(outcomes[m].values.get(q.key, math.nan)) for m in MODELS]
+        row = (q.label, q.published, *cells)
+        lines.append("| " + " | ".join(_cell(c) for c in row) + " |")
+    data = [f"`data/{exp.id}_{m}_{name}.npz`" for m in MODELS for name in outcomes[m].runs]
+    lines.append("")
+    lines += [f"![{exp.id}](figures/{path.name})" for path in figures]
+    if video is not None:
+        lines += ["", f"Video of the MuJoCo run: [videos/{video.name}](videos/{video.name})"]
+    if data:
+        lines += ["", "Runs: " + ", ".join(data)]
+    return lines + [""]
+
+
+def _progress(done: int, total: int, label: str) -> None:
+    progress_bar(done / total, f"{done}/{total} {label}")
+
+
+#: What a study folder holds; only such a folder (or an empty one) is replaced.
+STUDY_LAYOUT = {"report.md", "data", "figures", "videos"}
+
+#: Video settings of the full study and of ``--quick``: (fps, (width, height)).
+VIDEO = {False: (30.0, (1280, 720)), True: (15.0, (640, 360))}
+
+
+def _check_output(out: Path) -> Path:
+    """Create the output's parent if needed; refuse a path that cannot become the folder."""
+    parent = out.resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputPathError(f"output folder {str(out)!r} cannot be created: {exc.strerror}") from None
+    try:
+        probe_folder(parent)
+    except OutputPathError as exc:
+        raise OutputPathError(
+            f"output folder {str(out)!r} cannot be created in {str(parent)!r}: {exc}"
+        ) from None
+    if out.exists() and not out.is_dir():
+        raise OutputPathError(f"output path {str(out)!r} exists and is not a folder")
+    here = Path.cwd().resolve()
+    if out.resolve() in (here, *here.parents):
+        raise OutputPathError(f"output folder {str(out)!r} is the working folder or above it")
+    if out.is_dir() and not {e.name for e in out.iterdir()} <= STUDY_LAYOUT:
+        raise OutputPathError(
+            f"output folder {str(out)!r} holds more than an earlier study "
+            f"({', '.join(sorted(STUDY_LAYOUT))}); give a new folder or an earlier study's, "
+            "which is replaced"
+        )
+    return parent
+
+
+def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, dict[str, Outcome]]:
+    """Run the study into ``out``: ``report.md``, ``figures/``, ``videos/``, ``data/``.
+
+    Every experiment runs on both models; each writes its figures, and those where motion
+    matters a video of the MuJoCo run. The study is built in a temporary folder beside
+    ``out`` and moved into place at the end, so an interrupted or failed study leaves no
+    half-written report; an earlier study in ``out`` is replaced, other content refused.
+    Rendering is checked first: without OpenGL it stops at once.
+    """
+    from bbmujoco.rendering.replay import Replayer, animate
+
+    _check_output(out)
+    with Replayer(p, 64, 64):
+        pass  # fail early, before minutes of simulation, if there is no usable OpenGL
+    fps, size = VIDEO[quick]
+    with atomic_folder(out) as work:
+        for sub in ("data", "figures", "videos"):
+            (work / sub).mkdir()
+        results: dict[str, dict[str, Outcome]] = {}
+        figures: dict[str, list[Path]] = {}
+        videos: dict[str, Path] = {}
+        steps = [(exp, m) for exp in EXPERIMENTS for m in MODELS]
+        total = len(steps) + len(EXPERIMENTS) + sum(1 for e in EXPERIMENTS if e.video)
+        done = 0
+        for exp, model in steps:
+            _progress(done, total, f"{exp.id} {model}")
+            outcome = exp.measure(p, model, quick)
+            for name, run in outcome.runs.items():
+                run.save(work / "data" / f"{exp.id}_{model}_{name}.npz")
+            results.setdefault(exp.id, {})[model] = outcome
+            done += 1
+        for exp in EXPERIMENTS:
+            _progress(done, total, f"{exp.id} figures")
+            figures[exp.id] = exp.figures(results[exp.id], work / "figures", exp.id)
+            done += 1
+            if exp.video:
+                _progress(done, total, f"{exp.id} video")
+                path = work / "videos" / f"{exp.id}.mp4"
+                run = results[exp.id]["mujoco"].runs[exp.video]
+                animate(run, path, p, fps=fps, size=size)
+                videos[exp.id] = path
+                done += 1
+        _progress(total, total, "done")
+        lines = ["# The ball-and-beam study, reproduced", ""]
+        lines += [
+            f"Quick run: {quick}. Analytic = the course report's ODE; MuJoCo = the MJCF "
+            "machine. Each table puts the report's published number beside ours from each "
+            "model.",
+            "",
+        ]
+        for exp in EXPERIMENTS:
+            lines += _section(exp, results[exp.id], figures[exp.id], videos.get(exp.id))
+        (work / "report.md").write_text("\n".join(lines))
+    print(summary_table(results))
+    print(f"report: {out / 'report.md'}")
+    return results
+
+
+def summary_table(results: dict[str, dict[str, Outcome]]) -> str:
+    """A plain-text table: experiment, quantity, published, analytic, MuJoCo."""
+    rows = [("exp", "quantity", "published", "analytic", "MuJoCo")]
+    for exp in EXPERIMENTS:
+        if exp.id not in results:
+            continue
+        for q in exp.quantities:
+            vals = [_fmt(results[exp.id][m].values.get(q.key, math.nan)) for m in MODELS]
+            rows.append((exp.id, q.label, q.published, *vals))
+    widths = [max(len(r[c]) for r in rows) for c in range(5)]
+    return "\n".join(
+        "  ".join(cell.ljust(w) for cell, w in zip(r, widths, strict=True)) for r in rows
+    )

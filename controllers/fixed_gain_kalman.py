@@ -1,0 +1,257 @@
+"""The fixed-gain multi-rate Kalman filter: one matrix-vector product a period.
+
+The filter a rig runs: the gains are the periodic steady state's
+(:func:`~controllers.multirate.periodic_kalman_gains`), so no covariance is propagated, and
+each period's prediction and correction are fused into one precomputed matrix, one per
+case of a period (:class:`TableKey`), acting on the working vector laid out by
+:class:`~controllers.multirate_filter.FusedLayout`.
+"""
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.multirate import reading_rows
+from controllers.multirate_filter import MultiRateEstimator, WorkingVector
+from controllers.validation import N_STATES
+
+
+class TableKey(NamedTuple):
+    """Which fused table a fixed-gain period uses.
+
+    Attributes
+    ----------
+    predict : bool
+        Whether the period predicts (every update but the first after a reset).
+    phase : int
+        Base periods since the last ultrasonic reading, ``0 .. r_period_steps - 1`` (0 in
+        the period one arrives in; the phase stays at the last one while none arrives).
+    has_theta : bool
+        Whether an encoder reading arrived.
+    has_r : bool
+        Whether an ultrasonic reading arrived (only at phase 0).
+    """
+
+    predict: bool
+    phase: int
+    has_theta: bool
+    has_r: bool
+
+
+class FixedGainKalman(MultiRateEstimator):
+    """Multi-rate Kalman filter on the periodic steady-state gains (what a rig runs).
+
+    The phase advances each period and restarts at 0 with each ultrasonic reading. Started
+    with an ultrasonic reading at the first update, it gives the estimates of a
+    :class:`~controllers.kalman_filter.MultiRateKalman` started from its default ``P0``, at
+    a fraction of the cost; :attr:`P` is the steady-state posterior of the current phase.
+    See :class:`~controllers.multirate_filter.MultiRateEstimator` for the model, the units
+    and the calling convention.
+
+    Parameters
+    ----------
+    A : array_like, shape (4, 4)
+        State matrix of the linearization, 1/s.
+    B : array_like, shape (4,) or (4, 1)
+        Voltage input matrix.
+    dt : float
+        Base (encoder and control) period, s (> 0).
+    Sw : float
+        Motor-noise intensity, V^2 s (> 0).
+    var_theta : float
+        Encoder reading variance, rad^2 (> 0).
+    var_r : float
+        Ultrasonic reading variance, m^2 (> 0).
+    r_period_steps : int
+        Ultrasonic period in base periods: the gains' period.
+    r_delay_steps : int
+        Ultrasonic delay in base periods (0 ignores the delay).
+    x_lin : array_like, shape (4,), optional
+        Operating point of the linearization (default zero), SI units.
+    u_lin : float
+        Trim voltage at ``x_lin``, V.
+    x0 : array_like, shape (4,), optional
+        Initial estimate, absolute (default ``x_lin``); see :meth:`reset`.
+
+    Raises
+    ------
+    DesignError
+        On bad input, or if ``(A, C_MEASURED)`` is not observable.
+    """
+
+    def __init__(
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        dt: float,
+        Sw: float,
+        var_theta: float,
+        var_r: float,
+        r_period_steps: int = 10,
+        r_delay_steps: int = 11,
+        *,
+        x_lin: ArrayLike | None = None,
+        u_lin: float = 0.0,
+        x0: ArrayLike | None = None,
+    ) -> None:
+        super().__init__(
+            A, B, dt, Sw, var_theta, var_r, r_period_steps, r_delay_steps, x_lin=x_lin, u_lin=u_lin
+        )
+        layout = self._layout
+        # step() runs every control period: its slots as plain ints, no layout lookups
+        self._i_u, self._i_theta, self._i_r = layout.u, layout.y_theta, layout.y_r
+        # the next product is written into the spare working vector, then the two swap
+        self._spare = WorkingVector(layout)
+        self._last_phase = self._model.r_period_steps - 1
+        self._tables = self._fused_tables()
+        self.reset(self._x_lin if x0 is None else x0)
+
+    def _fused_tables(self) -> dict[TableKey, NDArray[np.float64]]:
+        """One matrix per case of a period, prediction and correction fused.
+
+        Each maps the working vector ``v = [z, u, y_theta, y_r, 1]`` to the next ``z`` and,
+        in row ``readout_row``, the readout ``gain . x_hat`` of it (see :meth:`set_readout`).
+        With gain G and readings H: ``z+ = (I - G H)(Phi z + Gamma u + offset) + G y``;
+        without prediction (the first update after a reset) ``z+ = (I - G H) z + G y``;
+        with no reading G is zero.
+        """
+        m, L = self._model, self._layout
+        eye = np.eye(L.n)
+        tables = {}
+        for phase, gains in enumerate(self._steady.gains):
+            for has_theta in (True, False):
+                for has_r in (True, False) if phase == 0 else (False,):  # r restarts phase 0
+                    rows = reading_rows(has_theta, has_r)
+                    G = np.zeros((L.n, 2))
+                    G[:, rows] = gains[:, rows]
+                    I_GH = eye - G @ m.H
+                    for predict in (True, False):
+                        W = np.zeros((L.rows, L.width))
+                        W[L.z, L.y] = G
+                        if predict:
+                            W[L.z, L.z] = I_GH @ m.Phi
+                            W[L.z, L.u] = I_GH @ m.Gamma
+                            W[L.z, L.one] = I_GH @ self._offset
+                        else:
+                            W[L.z, L.z] = I_GH
+                        W[L.readout_row] = self._readout_gain @ W[L.x]
+                        tables[TableKey(predict, phase, has_theta, has_r)] = W
+        return tables
+
+    def fused_table(self, key: TableKey) -> NDArray[np.float64]:
+        """Return (a copy of) the matrix of one case of a period.
+
+        Parameters
+        ----------
+        key : TableKey
+            The case; ``has_r`` only at phase 0.
+
+        Returns
+        -------
+        ndarray, shape (layout.rows, layout.width)
+            The matrix mapping the working vector to the next ``z`` and the readout (see
+            :class:`~controllers.multirate_filter.FusedLayout`).
+
+        Raises
+        ------
+        KeyError
+            For a case that cannot occur (an ultrasonic reading at a phase other than 0).
+        """
+        return self._tables[key].copy()
+
+    @property
+    def P(self) -> NDArray[np.float64]:
+        """Steady-state posterior covariance of the 4 physical states at the current phase.
+
+        SI units squared (a copy); before the first update after a reset, phase 0's.
+        """
+        return self._steady.P_post[self._phase][:N_STATES, :N_STATES].copy()
+
+    def set_readout(self, gain: ArrayLike) -> None:
+        """Have every update also compute ``gain . x_hat``, read as :attr:`readout`.
+
+        On fixed gains it comes free, as one more row of each period's matrix.
+
+        Parameters
+        ----------
+        gain : array_like, shape (4,)
+            Weights of ``[theta, theta_dot, r, r_dot]`` (e.g. a feedback gain K, in V/rad,
+            V s/rad, V/m, V s/m).
+
+        Raises
+        ------
+        DesignError
+            If ``gain`` is not a finite vector of 4.
+        """
+        super().set_readout(gain)
+        L = self._layout
+        for W in self._tables.values():
+            W[L.readout_row] = self._readout_gain @ W[L.x]
+
+    def reset(self, x0: ArrayLike) -> None:
+        """Restart the filter from the absolute estimate ``x0``, at phase 0.
+
+        ``x0`` describes the state at the instant of the next :meth:`update`, which
+        therefore only corrects (it does not predict). The ultrasonic shift register is
+        filled by extrapolating ``r`` back at the constant speed ``x0[3]``. The gains are
+        the steady state's whatever the start, so there is no initial covariance to give.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (4,)
+            Absolute state estimate ``[theta, theta_dot, r, r_dot]``, SI units.
+
+        Raises
+        ------
+        DesignError
+            If ``x0`` is not a finite vector of 4.
+        """
+        super().reset(x0)
+        self._phase = 0
+
+    def step(self, u_prev: float, y_theta: float | None, y_r: float | None) -> None:
+        """Advance one period and correct with this period's readings.
+
+        One matrix-vector product (see :meth:`fused_table`), written into the spare working
+        vector, which then becomes the current one; the phase restarts at 0 with each
+        ultrasonic reading.
+
+        Parameters
+        ----------
+        u_prev : float
+            Voltage actually applied (after saturation) over the period just ended, V;
+            ignored by the first update after :meth:`reset`.
+        y_theta : float or None
+            Encoder reading taken now, rad, or ``None`` if none.
+        y_r : float or None
+            Ultrasonic reading delivered now (the ball position ``r_delay_steps`` periods
+            ago), m, or ``None`` if none arrived.
+
+        Raises
+        ------
+        DesignError
+            If a value given is not a finite number.
+        """
+        try:  # every control period: validate only what is not plainly finite
+            plain = (
+                math.isfinite(u_prev)
+                and (y_theta is None or math.isfinite(y_theta))
+                and (y_r is None or math.isfinite(y_r))
+            )
+        except TypeError:
+            plain = False
+        if not plain:
+            u_prev, y_theta, y_r = self._checked_inputs(u_prev, y_theta, y_r)
+        predict, self._predict_next = self._predict_next, True
+        has_theta, has_r = y_theta is not None, y_r is not None
+        self._phase = 0 if has_r else min(self._phase + 1, self._last_phase)
+        v = self._current.vector
+        v[self._i_u] = u_prev
+        v[self._i_theta] = y_theta if has_theta else 0.0
+        v[self._i_r] = y_r if has_r else 0.0
+        # a TableKey is a tuple: the plain tuple finds it, without building a named one
+        W = self._tables[predict, self._phase, has_theta, has_r]
+        np.dot(W, v, out=self._spare.out)  # into a buffer: a third of `@`'s overhead
+        self._current, self._spare = self._spare, self._current

@@ -1,0 +1,141 @@
+"""The full multi-rate Kalman filter: it propagates the error covariance every period."""
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.multirate import correct_covariance, predict_covariance, reading_rows
+from controllers.multirate_filter import MultiRateEstimator
+from controllers.validation import N_STATES, covariance
+
+
+class MultiRateKalman(MultiRateEstimator):
+    """Discrete Kalman filter for the rig, propagating its error covariance ``P``.
+
+    Each period predicts the estimate and ``P`` with the model, then corrects both with
+    the readings that arrived (Joseph form); the gain follows from ``P``, so the filter
+    is exact from any start ``(x0, P0)``. Started from the default ``P0`` with an
+    ultrasonic reading at the first update, it stays in the periodic steady state and gives
+    the estimates of :class:`~controllers.fixed_gain_kalman.FixedGainKalman`, at many times
+    the cost. See :class:`~controllers.multirate_filter.MultiRateEstimator` for the model,
+    the units and the calling convention.
+
+    Parameters
+    ----------
+    A : array_like, shape (4, 4)
+        State matrix of the linearization, 1/s.
+    B : array_like, shape (4,) or (4, 1)
+        Voltage input matrix.
+    dt : float
+        Base (encoder and control) period, s (> 0).
+    Sw : float
+        Motor-noise intensity, V^2 s (> 0).
+    var_theta : float
+        Encoder reading variance, rad^2 (> 0).
+    var_r : float
+        Ultrasonic reading variance, m^2 (> 0).
+    r_period_steps : int
+        Ultrasonic period in base periods; used for the periodic steady state.
+    r_delay_steps : int
+        Ultrasonic delay in base periods (0 ignores the delay).
+    x_lin : array_like, shape (4,), optional
+        Operating point of the linearization (default zero), SI units.
+    u_lin : float
+        Trim voltage at ``x_lin``, V.
+    x0 : array_like, shape (4,), optional
+        Initial estimate, absolute (default ``x_lin``); see :meth:`reset`.
+    P0 : array_like, shape (4, 4), optional
+        Its covariance; see :meth:`reset`.
+
+    Raises
+    ------
+    DesignError
+        On bad input, or if ``(A, C_MEASURED)`` is not observable.
+    """
+
+    def __init__(
+        self,
+        A: ArrayLike,
+        B: ArrayLike,
+        dt: float,
+        Sw: float,
+        var_theta: float,
+        var_r: float,
+        r_period_steps: int = 10,
+        r_delay_steps: int = 11,
+        *,
+        x_lin: ArrayLike | None = None,
+        u_lin: float = 0.0,
+        x0: ArrayLike | None = None,
+        P0: ArrayLike | None = None,
+    ) -> None:
+        super().__init__(
+            A, B, dt, Sw, var_theta, var_r, r_period_steps, r_delay_steps, x_lin=x_lin, u_lin=u_lin
+        )
+        self.reset(self._x_lin if x0 is None else x0, P0)
+
+    @property
+    def P(self) -> NDArray[np.float64]:
+        """Current error covariance of the 4 physical states, SI units squared (a copy)."""
+        return self._P[:N_STATES, :N_STATES].copy()
+
+    def reset(self, x0: ArrayLike, P0: ArrayLike | None = None) -> None:
+        """Restart the filter from the estimate ``x0`` with covariance ``P0``.
+
+        ``x0`` and ``P0`` describe the state at the instant of the next :meth:`update`,
+        which therefore only corrects (it does not predict). The ultrasonic shift register
+        is filled by extrapolating ``r`` back at the constant speed ``x0[3]`` (its
+        covariance likewise, from ``P0``).
+
+        Parameters
+        ----------
+        x0 : array_like, shape (4,)
+            Absolute state estimate, SI units.
+        P0 : array_like, shape (4, 4), optional
+            Its error covariance, SI units squared; by default the periodic steady-state
+            prior at phase 0 (that of a filter that has been running).
+
+        Raises
+        ------
+        DesignError
+            If ``x0`` is not a finite vector of 4 or ``P0`` not a covariance matrix.
+        """
+        T = self._augment
+        if P0 is None:
+            P = self._steady.P_prior[0].copy()
+        else:
+            P = T @ covariance(P0, "P0", N_STATES) @ T.T
+        super().reset(x0)
+        self._P = P
+
+    def step(self, u_prev: float, y_theta: float | None, y_r: float | None) -> None:
+        """Advance one period and correct with this period's readings.
+
+        Parameters
+        ----------
+        u_prev : float
+            Voltage actually applied (after saturation) over the period just ended, V;
+            ignored by the first update after :meth:`reset`.
+        y_theta : float or None
+            Encoder reading taken now, rad, or ``None`` if none.
+        y_r : float or None
+            Ultrasonic reading delivered now (the ball position ``r_delay_steps`` periods
+            ago), m, or ``None`` if none arrived.
+
+        Raises
+        ------
+        DesignError
+            If a value given is not a finite number.
+        """
+        u_prev, y_theta, y_r = self._checked_inputs(u_prev, y_theta, y_r)
+        predict, self._predict_next = self._predict_next, True
+        m, z = self._model, self._current.z
+        if predict:
+            z[:] = m.Phi @ z + m.Gamma * u_prev + self._offset
+            self._P = predict_covariance(m, self._P)
+        rows = reading_rows(y_theta is not None, y_r is not None)
+        if rows:
+            readings = (y_theta, y_r)
+            H, y = m.H[rows], np.array([readings[row] for row in rows])
+            gain, self._P = correct_covariance(self._P, H, m.variances[rows])
+            z += gain @ (y - H @ z)
+        self._set_readout_slot()
