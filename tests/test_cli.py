@@ -19,9 +19,13 @@ def refused(res, message, *outputs):
     return True
 
 
-def run_cli(*args):
+def run_cli(*args, cwd=None):
     return subprocess.run(
-        [sys.executable, "-m", "bbmujoco", *args], capture_output=True, text=True, timeout=300
+        [sys.executable, "-m", "bbmujoco", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=cwd,
     )
 
 
@@ -93,7 +97,7 @@ def test_python_dash_m_and_ball_off_message(tmp_path):
         (["--dt", "0.003"], "divide 0.01 s (10 ms)"),
         (["--dt", "1e-300"], "--dt must be at least 1e-05 s"),
         (["--model", "foo"], "invalid choice: 'foo'"),
-        (["--params", "PARAMS_NEG"], "parameter ball_mass must be a finite number > 0, got -0.1"),
+        (["--params", "PARAMS_NEG"], "parameter ball_mass must be in [0.0001, 100], got -0.1"),
         (["--params", "PARAMS_UNKNOWN"], "unknown parameter 'beam_colour'"),
     ],
 )
@@ -224,7 +228,7 @@ def test_simulate_lqg_writes_measurements_and_estimates(tmp_path):
         (["--duration", "0.001"], "--duration: must be in [0.01, 86400] s"),
         (["--duration", "1e9"], "--duration: must be in [0.01, 86400] s"),
         (["--seed", "-1"], "--seed: must be >= 0"),
-        (["--video", "VIDEO", "--fps", "0"], "--fps must be in [1, 240]"),
+        (["--video", "VIDEO", "--fps", "0"], "the frame rate must be in [1, 240] fps, got 0"),
         (["--video", "VIDEO", "--camera", "side"], "unknown camera 'side'"),
         (["--video", "VIDEO", "--size", "4000x2000"], "exceeds the offscreen buffer"),
         (["--ref", "0.5,0.4@-1"], "needs a finite R and T >= 0"),
@@ -323,10 +327,14 @@ def test_a_coarse_step_is_fine_without_noise(tmp_path):
 
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_a_diverging_simulation_says_so_in_one_line(tmp_path, model):
-    out = tmp_path / "div.npz"
+    """MuJoCo's own warning reaches our one line; nothing lands in the working folder."""
     res = run_cli(
-        "simulate", "--model", model, "--voltage", "1e9", "--duration", "1", "--out", str(out)
+        "simulate", "--model", model, "--voltage", "1e9", "--duration", "1", "--out", "div.npz",
+        cwd=tmp_path,
     )
     assert res.returncode == 1
-    assert "the simulation diverged" in res.stderr
-    assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
+    assert res.stderr.startswith("bbmujoco: the simulation diverged")
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    if model == "mujoco":
+        assert "MuJoCo warned" in res.stderr and "Nan, Inf or huge value" in res.stderr
+    assert list(tmp_path.iterdir()) == []  # no run file, no MUJOCO_LOG.TXT

@@ -126,7 +126,7 @@ def _cli(*args, env=None):
         ("malformed", "is not a readable .npz"),
         ("wrong_shape", "need t (N,), x (N, 4)"),
         ("camera", "unknown camera 'side'"),
-        ("size", "--size needs even width and height"),
+        ("size", "the frame size needs even width and height"),
         ("folder", "output folder"),
     ],
 )
