@@ -7,7 +7,7 @@ case of a period (:class:`TableKey`), acting on the working vector laid out by
 :class:`~controllers.multirate_filter.FusedLayout`.
 """
 
-import math
+from math import isfinite
 from typing import NamedTuple
 
 import numpy as np
@@ -236,9 +236,9 @@ class FixedGainKalman(MultiRateEstimator):
         """
         try:  # every control period: validate only what is not plainly finite
             plain = (
-                math.isfinite(u_prev)
-                and (y_theta is None or math.isfinite(y_theta))
-                and (y_r is None or math.isfinite(y_r))
+                isfinite(u_prev)
+                and (y_theta is None or isfinite(y_theta))
+                and (y_r is None or isfinite(y_r))
             )
         except TypeError:
             plain = False
@@ -246,12 +246,12 @@ class FixedGainKalman(MultiRateEstimator):
             u_prev, y_theta, y_r = self._checked_inputs(u_prev, y_theta, y_r)
         predict, self._predict_next = self._predict_next, True
         has_theta, has_r = y_theta is not None, y_r is not None
-        self._phase = 0 if has_r else min(self._phase + 1, self._last_phase)
+        self._phase = phase = 0 if has_r else min(self._phase + 1, self._last_phase)
         v = self._current.vector
         v[self._i_u] = u_prev
         v[self._i_theta] = y_theta if has_theta else 0.0
         v[self._i_r] = y_r if has_r else 0.0
         # a TableKey is a tuple: the plain tuple finds it, without building a named one
-        W = self._tables[predict, self._phase, has_theta, has_r]
+        W = self._tables[predict, phase, has_theta, has_r]
         np.dot(W, v, out=self._spare.out)  # into a buffer: a third of `@`'s overhead
         self._current, self._spare = self._spare, self._current

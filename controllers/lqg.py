@@ -4,8 +4,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from controllers.base import Controller, Observation
-from controllers.errors import DesignError
-from controllers.kalman_filter import MultiRateKalman
 from controllers.multirate_filter import MultiRateEstimator
 from controllers.tracking import StateFeedback
 
@@ -48,29 +46,24 @@ class LqgController(Controller):
         """
         return self._estimator.x_hat
 
-    def reset(self, x0: ArrayLike, P0: ArrayLike | None = None) -> None:
-        """Restart the estimator from ``x0`` (with covariance ``P0``, if given).
+    def reset(self, x0: ArrayLike) -> None:
+        """Restart the estimator from ``x0`` (see the estimator's ``reset``).
+
+        A :class:`~controllers.kalman_filter.MultiRateKalman` restarts with its default
+        covariance, the periodic steady state's; for another, reset :attr:`estimator`
+        itself with ``estimator.reset(x0, P0)``.
 
         Parameters
         ----------
         x0 : array_like, shape (4,)
             Absolute state estimate at the next command, SI units.
-        P0 : array_like, shape (4, 4), optional
-            Its error covariance, SI units squared; only for a ``MultiRateKalman`` (see
-            ``MultiRateKalman.reset``), a fixed-gain filter has none.
 
         Raises
         ------
         DesignError
-            If ``x0`` or ``P0`` is bad, or ``P0`` is given to a fixed-gain filter.
+            If ``x0`` is not a finite vector of 4.
         """
-        if P0 is None:
-            self._estimator.reset(x0)
-        elif isinstance(self._estimator, MultiRateKalman):
-            self._estimator.reset(x0, P0)
-        else:
-            name = type(self._estimator).__name__
-            raise DesignError(f"P0 needs a MultiRateKalman estimator, got a {name}")
+        self._estimator.reset(x0)
 
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """Update the estimate with the observation's readings and return the voltage, V.

@@ -19,7 +19,7 @@
     <default class="ballbeam">
       <joint type="hinge" axis="0 -1 0" damping="0" armature="0" limited="false"/>
       <!-- Stiff contact and loop closure: MuJoCo's default solimp is a few per cent soft,
-           which lets the ball's weight reach the beam only partly (see MUJOCO-NOTES). -->
+           which lets the ball's weight reach the beam only partly (see docs/mujoco.md#contact-stiffness). -->
       <equality solref="0.002 1" solimp="0.9999 0.9999 0.001"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>

@@ -3,4 +3,4 @@
 source "$(dirname "${BASH_SOURCE[0]}")/venv.sh"
 cd "$ROOT"
 "$VENV/bin/ruff" check .
-exec "$VENV/bin/python" -m pytest -q "$@"
+exec "$VENV/bin/python" -m pytest -q -n 2 --dist loadgroup "$@"

@@ -1,8 +1,32 @@
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 
 from bbmujoco.machine.params import BallBeamParams
+
+#: The README's quick study command (after ``.venv/bin/bbmujoco``), run once for all the
+#: end-to-end tests that read a study; ``xdist_group("study")`` keeps them on one worker.
+QUICK_STUDY = ("reproduce", "--out", "runs/study", "--quick")
 
 
 @pytest.fixture(scope="session")
 def params() -> BallBeamParams:
     return BallBeamParams()
+
+
+@pytest.fixture(scope="session")
+def quick_study(tmp_path_factory) -> Path:
+    """A quick study written by the command line as a user runs it: its working folder."""
+    where = tmp_path_factory.mktemp("quick_study")
+    res = subprocess.run(
+        [sys.executable, "-m", "bbmujoco", *QUICK_STUDY],
+        cwd=where,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    (where / "stdout.txt").write_text(res.stdout)
+    return where

@@ -183,11 +183,24 @@ def test_lqg_estimate_is_the_filters_x_hat(cls):
     assert np.any(estimator.x_hat != 0.0)
 
 
-def test_lqg_reset_passes_p0_to_a_full_filter_only():
-    full = _lqg(MultiRateKalman)
-    full.reset(X_LIN, 2.0 * np.eye(4))
-    np.testing.assert_array_equal(full.estimator.P, 2.0 * np.eye(4))
-    fixed = _lqg(FixedGainKalman)
-    fixed.reset(X_LIN)
-    with pytest.raises(DesignError, match=r"P0 needs a MultiRateKalman estimator, got a Fixed"):
-        fixed.reset(X_LIN, np.eye(4))
+@pytest.mark.parametrize("cls", FILTERS)
+def test_lqg_reset_restarts_the_estimator(cls):
+    lqg = _lqg(cls)
+    lqg.reset(X_LIN)
+    start = lqg.estimator.P  # the periodic steady state's, at phase 0
+    for _ in range(5):
+        lqg.command(Observation(theta=0.02, r=None), 0.5, 0.7)
+    assert not np.array_equal(lqg.estimate(), X_LIN)
+    assert not np.array_equal(lqg.estimator.P, start)
+    lqg.reset(X_LIN)
+    np.testing.assert_array_equal(lqg.estimate(), X_LIN)
+    np.testing.assert_array_equal(lqg.estimator.P, start)
+    assert lqg.command(Observation(theta=0.0, r=0.5), 0.5, 0.7) == pytest.approx(PUBLISHED_U0)
+
+
+def test_lqg_full_filter_restarts_with_a_given_covariance():
+    lqg = _lqg(MultiRateKalman)
+    lqg.estimator.reset(X_LIN, 2.0 * np.eye(4))
+    np.testing.assert_array_equal(lqg.estimator.P, 2.0 * np.eye(4))
+    with pytest.raises(TypeError):
+        _lqg(MultiRateKalman).reset(X_LIN, np.eye(4))  # the Controller protocol: reset(x0)

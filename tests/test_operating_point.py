@@ -1,4 +1,4 @@
-"""Trim and linearization on both models against the report's table (SPEC 5)."""
+"""Trim and linearization on both models against the report's table (docs/model.md)."""
 
 import numpy as np
 import pytest
@@ -38,7 +38,7 @@ def test_seed_table_at_mid_beam(lins, model):
 
 
 def test_rolling_ball_has_no_r_dot_damping(lins):
-    """A ball that rolls without slipping adds no d(r_dd)/d(r_dot) (SPEC 5, MUJOCO-NOTES)."""
+    """A ball that rolls without slipping adds no d(r_dd)/d(r_dot) (docs/mujoco.md#spin-radius)."""
     assert abs(lins["mujoco"].A[3, 3]) < 1e-4
     assert abs(lins["mujoco"].A[1, 3]) < 1e-4
 

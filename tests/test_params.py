@@ -7,7 +7,7 @@ from bbmujoco.machine.params import BallBeamParams, load_params
 
 
 def test_derived_motor_constants_match_spec(params):
-    # SPEC 2: kv ~ 0.11560 N m/V, kb ~ 0.019699 N m s/rad
+    # docs/machine.md: kv ~ 0.11560 N m/V, kb ~ 0.019699 N m s/rad
     assert params.kv == pytest.approx(0.11560, rel=1e-4)
     assert params.kb == pytest.approx(0.019699, rel=1e-4)
     assert params.ke == pytest.approx(53 / 2970 * 60 / (2 * math.pi), rel=1e-12)

@@ -1,12 +1,23 @@
-"""Every command the README shows under "What you can do next" runs, in order."""
+"""Every command the README shows under "What you can do next" runs, in order.
+
+Long commands run on their quick settings (the flags appended below take precedence), and the
+quick study the README shows is the one the end-to-end tests share (the same command, run once).
+"""
 
 import re
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+from conftest import QUICK_STUDY
+
 README = Path(__file__).resolve().parent.parent / "README.md"
+
+#: Flags appended to the README's long commands under test: same work, fewer or shorter runs.
+QUICK = {"bench": ["--quick"], "covariance": ["--runs", "8", "--duration", "8"]}
 
 
 def _next_steps_commands() -> list[str]:
@@ -16,7 +27,8 @@ def _next_steps_commands() -> list[str]:
     return [line.strip() for line in block.replace("\\\n", " ").splitlines() if line.strip()]
 
 
-def test_the_readme_commands_run(tmp_path):
+@pytest.mark.xdist_group("study")
+def test_the_readme_commands_run(tmp_path, quick_study):
     commands = _next_steps_commands()
     assert len(commands) >= 15
     for command in commands:
@@ -24,11 +36,16 @@ def test_the_readme_commands_run(tmp_path):
         if words[0] == "mkdir":
             (tmp_path / words[-1]).mkdir(parents=True, exist_ok=True)
             continue
+        if words[:2] == [".venv/bin/bbmujoco", "reproduce"]:
+            assert tuple(words[1:]) == QUICK_STUDY  # the shared study ran this very command
+            shutil.copytree(quick_study / "runs" / "study", tmp_path / "runs" / "study")
+            continue
         if words[0] == ".venv/bin/bbmujoco":
-            words = [sys.executable, "-m", "bbmujoco", *words[1:]]
+            words = [sys.executable, "-m", "bbmujoco", *words[1:], *QUICK.get(words[1], [])]
         elif words[0] == ".venv/bin/python":
             words = [sys.executable, *words[1:]]
         res = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, timeout=600)
         assert res.returncode == 0, f"{command}: {res.stderr[-500:]}"
     assert (tmp_path / "runs" / "study" / "report.md").is_file()
     assert (tmp_path / "runs" / "lqg.mp4").stat().st_size > 10_000
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -2,20 +2,21 @@
 
 import imageio.v3 as iio
 import pytest
+from markdown_it import MarkdownIt
 from published import PUBLISHED_U0
 
 from bbmujoco.cli import main
 from bbmujoco.study.experiments import EXPERIMENTS
 
 
-def test_reproduce_quick_writes_the_report(tmp_path, capsys):
-    out = tmp_path / "runs" / "study"  # the parent is created as needed
-    assert main(["reproduce", "--out", str(out), "--quick"]) == 0
+@pytest.mark.xdist_group("study")
+def test_reproduce_quick_writes_the_report(quick_study):
+    out = quick_study / "runs" / "study"
     report = (out / "report.md").read_text()
     for exp in EXPERIMENTS:
         assert f"## {exp.id}:" in report
     assert len(list((out / "data").glob("*.npz"))) >= 6
-    # the trim row: ours from both models beside the report's, within 0.1 %
+    # the trim row: ours from both models beside the published one, within 0.1 %
     trim_row = next(line for line in report.splitlines() if line.startswith("| u0 at r = 0.5"))
     cells = trim_row.split("|")
     assert str(PUBLISHED_U0) in cells[2]
@@ -31,9 +32,50 @@ def test_reproduce_quick_writes_the_report(tmp_path, capsys):
     assert "](videos/E10.mp4)" in report
     frames = iio.imread(out / "videos" / "E2.mp4", index=None)
     assert frames.shape[1:] == (360, 640, 3) and len(frames) > 10
-    table = capsys.readouterr().out
-    assert "E6" in table and "MuJoCo" in table and "E14" in table
-    assert [p.name for p in (tmp_path / "runs").iterdir()] == ["study"]  # no temp folder left
+    table = (quick_study / "stdout.txt").read_text()
+    assert "E6" in table and "MuJoCo" in table and "E14" in table and "published" in table
+    assert [p.name for p in (quick_study / "runs").iterdir()] == ["study"]  # no temp folder
+
+
+def _tables(markdown: str) -> list[list[list[str]]]:
+    """The report's tables as GitHub-flavoured Markdown parses them: rows of cell texts."""
+    tokens = MarkdownIt("commonmark").enable("table").parse(markdown)
+    tables, rows, row = [], None, None
+    for token in tokens:
+        if token.type == "table_open":
+            rows = []
+        elif token.type == "tr_open":
+            row = []
+        elif token.type == "inline" and row is not None:
+            row.append(token.content)
+        elif token.type == "tr_close":
+            rows.append(row)
+            row = None
+        elif token.type == "table_close":
+            tables.append(rows)
+    return tables
+
+
+@pytest.mark.xdist_group("study")
+def test_report_tables_are_valid_gfm(quick_study):
+    report = (quick_study / "runs" / "study" / "report.md").read_text()
+    tables = _tables(report)
+    assert len(tables) == len(EXPERIMENTS)
+    for rows in tables:
+        header = rows[0]
+        assert header == ["quantity", "published", "analytic", "MuJoCo"]
+        assert all(len(row) == len(header) for row in rows), rows
+    cells = [cell for rows in tables for row in rows for cell in row]
+    assert "ρ = 0.1: largest |V|, V" in cells  # the escaped bar reads as a bar
+    assert any("|θ|" in cell for cell in cells)
+
+
+def test_an_unescaped_bar_breaks_a_gfm_row():
+    """The check above would see a broken row: an unescaped | makes an extra cell."""
+    broken = "| a | b |\n|---|---|\n| largest |V| | 1 |\n"
+    rows = _tables(broken)[0]
+    assert [len(r) for r in rows] == [2, 2]  # GFM drops the excess cell...
+    assert rows[1] == ["largest", "V"]  # ...and the row no longer says what it meant
 
 
 def test_reproduce_refuses_a_file_as_folder(tmp_path, capsys):

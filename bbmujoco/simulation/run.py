@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bbmujoco.errors import UserError
+from bbmujoco.errors import RunFileError
 from bbmujoco.files import atomic_file
 
 #: Shapes of the known extra series after their N rows.
@@ -19,7 +19,7 @@ EXTRA_COLUMNS = {"r_ref": (), "w": (), "y": (2,), "x_hat": (4,)}
 
 @dataclass
 class Run:
-    """Time series of one simulation, in the SPEC's state order and SI units.
+    """Time series of one simulation, in the state order [theta, theta_dot, r, r_dot] and SI units.
 
     Attributes
     ----------
@@ -56,50 +56,50 @@ class Run:
 
     @classmethod
     def load(cls, path: str | Path) -> Run:
-        """Read a run written by :meth:`save`; raise :class:`UserError` if it is not one."""
+        """Read a run written by :meth:`save`; raise :class:`RunFileError` if it is not one."""
         name = repr(str(path))
         try:
             loaded = np.load(path, allow_pickle=False)
         except FileNotFoundError:
-            raise UserError(f"run file {name} does not exist") from None
+            raise RunFileError(f"run file {name} does not exist") from None
         except Exception as exc:  # noqa: BLE001 - whatever numpy says, it is not a run
-            raise UserError(f"run file {name} is not a readable .npz: {exc}") from None
+            raise RunFileError(f"run file {name} is not a readable .npz: {exc}") from None
         if not hasattr(loaded, "files"):
-            raise UserError(f"run file {name} is a single array, not a .npz run")
+            raise RunFileError(f"run file {name} is a single array, not a .npz run")
         with loaded as z:
             try:
                 data = {k: z[k] for k in z.files}
             except Exception as exc:  # noqa: BLE001
-                raise UserError(f"run file {name} is not a readable .npz: {exc}") from None
+                raise RunFileError(f"run file {name} is not a readable .npz: {exc}") from None
         missing = [k for k in ("t", "x", "u") if k not in data]
         if missing:
-            raise UserError(f"run file {name} lacks {missing[0]!r}; it needs t, x and u")
+            raise RunFileError(f"run file {name} lacks {missing[0]!r}; it needs t, x and u")
         t, x, u = data.pop("t"), data.pop("x"), data.pop("u")
         if t.ndim != 1 or x.shape != (t.size, 4) or u.shape != t.shape or t.size < 2:
-            raise UserError(
+            raise RunFileError(
                 f"run file {name} has t {t.shape}, x {x.shape}, u {u.shape}; "
                 "need t (N,), x (N, 4), u (N,) with N >= 2"
             )
         for key, arr in (("t", t), ("x", x), ("u", u)):
             if arr.dtype.kind not in "iuf" or not np.all(np.isfinite(arr)):
-                raise UserError(f"run file {name}: {key} must hold finite numbers")
+                raise RunFileError(f"run file {name}: {key} must hold finite numbers")
         if not np.all(np.diff(t) > 0):
-            raise UserError(f"run file {name}: t must increase strictly")
+            raise RunFileError(f"run file {name}: t must increase strictly")
         t_off = data.pop("t_ball_off", np.array(np.nan))
         if t_off.size != 1 or t_off.dtype.kind not in "iuf":
-            raise UserError(f"run file {name}: t_ball_off must be one number")
+            raise RunFileError(f"run file {name}: t_ball_off must be one number")
         try:
             meta = json.loads(str(data.pop("meta"))) if "meta" in data else {}
         except json.JSONDecodeError:
-            raise UserError(f"run file {name}: meta is not JSON") from None
+            raise RunFileError(f"run file {name}: meta is not JSON") from None
         if not isinstance(meta, dict):
-            raise UserError(f"run file {name}: meta must be a JSON object")
+            raise RunFileError(f"run file {name}: meta must be a JSON object")
         for key, arr in data.items():
             shape = (t.size, *EXTRA_COLUMNS[key]) if key in EXTRA_COLUMNS else None
             if arr.dtype.kind not in "iuf" or arr.ndim == 0 or arr.shape[0] != t.size:
-                raise UserError(f"run file {name}: {key} must be numbers with one row per sample")
+                raise RunFileError(f"run file {name}: {key} must be numbers with one row per sample")
             if shape is not None and arr.shape != shape:
-                raise UserError(f"run file {name}: {key} must have shape {shape}, got {arr.shape}")
+                raise RunFileError(f"run file {name}: {key} must have shape {shape}, got {arr.shape}")
         return cls(
             t=t.astype(float),
             x=x.astype(float),

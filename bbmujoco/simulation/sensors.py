@@ -1,4 +1,4 @@
-"""Sensor and motor-noise models of the rig (SPEC 4.6, 4.7, 7), all seeded.
+"""Sensor and motor-noise models of the rig (docs/machine.md#sensors), all seeded.
 
 * Encoder on the gear: quantized to ``encoder_quantum`` (round to the nearest count, so the
   error is uniform over one count), read every control period.

@@ -1,0 +1,54 @@
+"""The repository stands on its own: every link into docs/ resolves, nothing cites outside it."""
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SOURCES = [
+    *ROOT.glob("*.md"),
+    *ROOT.glob("docs/*.md"),
+    *ROOT.glob("mjcf/*"),
+    *ROOT.glob("bbmujoco/**/*.py"),
+    *ROOT.glob("controllers/*.py"),
+    *ROOT.glob("tests/*.py"),
+]
+LINK = re.compile(r"docs/([\w-]+\.md)(?:#([\w-]+))?")
+
+
+def _anchors(markdown: str) -> set[str]:
+    """GitHub's heading anchors: lower case, punctuation dropped, spaces to hyphens."""
+    out = set()
+    for line in markdown.splitlines():
+        if line.startswith("#"):
+            text = line.lstrip("#").strip().lower()
+            out.add(re.sub(r"[^\w\- ]", "", text).replace(" ", "-"))
+    return out
+
+
+def test_every_docs_reference_resolves():
+    seen = 0
+    for source in SOURCES:
+        text = source.read_text(errors="replace")
+        for name, anchor in LINK.findall(text):
+            target = ROOT / "docs" / name
+            assert target.is_file(), f"{source.name}: docs/{name}"
+            if anchor:
+                assert anchor in _anchors(target.read_text()), f"{source.name}: {name}#{anchor}"
+            seen += 1
+    assert seen >= 8
+
+
+def test_nothing_points_outside_the_repository():
+    for source in SOURCES:
+        if source.name == "test_docs.py":
+            continue
+        text = source.read_text(errors="replace")
+        for outside in ("SPEC.md", "SPEC §", "SPEC 4", "MUJOCO-NOTES", "DESIGN.md", "shared/"):
+            assert outside not in text, f"{source.relative_to(ROOT)} cites {outside}"
+
+
+def test_the_docs_index_lists_every_page():
+    index = (ROOT / "docs" / "README.md").read_text()
+    for page in (ROOT / "docs").glob("*.md"):
+        if page.name != "README.md":
+            assert f"({page.name})" in index or f"{page.name}" in index, page.name
