@@ -27,7 +27,8 @@ def test_lyapunov_with_the_seed_k_equals_an_independent_solution():
     Acl = PUBLISHED_A - PUBLISHED_B_COLUMN @ PUBLISHED_K[None, :]
     eye = np.eye(4)
     vec = np.linalg.solve(
-        np.kron(eye, Acl) + np.kron(Acl, eye), -(PUBLISHED_B_COLUMN @ PUBLISHED_B_COLUMN.T * Sw).ravel()
+        np.kron(eye, Acl) + np.kron(Acl, eye),
+        -(PUBLISHED_B_COLUMN @ PUBLISHED_B_COLUMN.T * Sw).ravel(),
     )
     np.testing.assert_allclose(S, vec.reshape(4, 4), rtol=1e-9, atol=1e-15)
     np.testing.assert_allclose(np.diag(S), [6.2e-4, 0.11, 9.1e-6, 3.6e-6], rtol=0.02)

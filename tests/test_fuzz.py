@@ -22,10 +22,10 @@ FUZZ = settings(
 )
 
 
-def _cli(*argv: str) -> tuple[int, str, str]:
+def _cli(*argv: object) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main(list(argv))
+        code = main([str(a) for a in argv])
     return code, out.getvalue(), err.getvalue()
 
 
@@ -116,7 +116,7 @@ def test_the_mujoco_machine_builds_across_the_ranges(tmp_path_factory, key, wher
     value = int(round(value)) if key == "encoder_counts" else value
     path = tmp_path_factory.mktemp("range") / "p.toml"
     path.write_text(f"{key} = {value!r}\n")
-    code, out, err = _cli("trim", "--model", "mujoco", "--r", "0.5", "--json", "--params", str(path))
+    code, out, err = _cli("trim", "--model", "mujoco", "--r", "0.5", "--json", "--params", path)
     if code == 0:
         assert math.isfinite(json.loads(out)["u0"])
     else:

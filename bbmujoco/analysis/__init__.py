@@ -1,3 +1,1 @@
-"""Analysis on a model: operating point (trim, linearization), controller design, noise
-covariance (predicted and Monte Carlo).
-"""
+"""Analysis on a model: operating point, controller design, noise covariance."""

@@ -46,8 +46,8 @@ def predict(
     """Lyapunov covariances of the design's loop for motor noise ``noise`` (fraction of 4 V).
 
     ``sampled`` is the covariance at the control instants of the ``period`` zero-order-hold
-    loop with the noise held :data:`~bbmujoco.simulation.sensors.NOISE_HOLD` s, which is what the Monte
-    Carlo samples.
+    loop with the noise held :data:`~bbmujoco.simulation.sensors.NOISE_HOLD` s, which is what
+    the Monte Carlo samples.
     """
     Sw = motor_noise_intensity(p, noise)
     A, B, K = d.lin.A, d.lin.B, d.lqr.K

@@ -28,7 +28,8 @@ from controllers import (
     design_lqr,
 )
 
-#: The report's final weights: R1 = diag(1, 0, 4, 0), rho = 0.1 (docs/decisions.md#the-final-lqr-weights).
+#: The report's final weights: R1 = diag(1, 0, 4, 0), rho = 0.1
+#: (docs/decisions.md#the-final-lqr-weights).
 FINAL_Q = (1.0, 0.0, 4.0, 0.0)
 FINAL_RHO = 0.1
 GAINS = ("continuous", "discrete")

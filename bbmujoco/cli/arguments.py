@@ -1,5 +1,4 @@
-"""What the commands share: the parser whose errors are one line, argument types, common flags,
-and the plants and designs the flags ask for.
+"""What the commands share: the parser, argument types, common flags, plants, designs.
 
 Argument types turn the library's typed errors into argparse's, so each message names the
 flag it is about; library code never names a flag.

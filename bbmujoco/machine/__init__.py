@@ -1,3 +1,4 @@
-"""The machine: parameters, linkage kinematics, the analytic model, the MJCF model, the motor
-actuators and the minimal-state map. Nothing here steps a simulation.
+"""The machine: parameters, kinematics, the analytic and MJCF models, motor, state map.
+
+Nothing here steps a simulation.
 """

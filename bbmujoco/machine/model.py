@@ -119,7 +119,9 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
         try:
             return spec.compile()
         except ValueError as exc:
-            raise ParameterError(f"MuJoCo cannot compile the machine with these parameters: {exc}") from None
+            raise ParameterError(
+                f"MuJoCo cannot compile the machine with these parameters: {exc}"
+            ) from None
 
 
 @dataclass(frozen=True)

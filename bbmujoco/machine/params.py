@@ -34,14 +34,16 @@ class BallBeamParams:
         Lever length A (m), mass ML (kg), inertia JL about its end (kg m^2).
     gear_length, gear_mass, gear_inertia : float
         Gear arm length d (m), mass MG (kg), inertia JG about its hinge (kg m^2); the
-        report's JG carries an unexplained extra 0.002 kg m^2, kept (docs/decisions.md#the-gear-inertia).
+        report's JG carries an unexplained extra 0.002 kg m^2, kept
+        (docs/decisions.md#the-gear-inertia).
     gear_ratio : float
         Gearbox reduction G (motor turns per gear turn).
     gearbox_inertia, rotor_inertia : float
         Gearbox and motor-rotor inertia (kg m^2), both on the motor side.
     motor_inertia_model : str
         ``"published"``: JM = gearbox + rotor * G (the report's formula, reproduces its tables);
-        ``"physical"``: JM = gearbox + rotor * G^2, reflected to the gear (docs/decisions.md#the-motor-inertia-formula).
+        ``"physical"``: JM = gearbox + rotor * G^2, reflected to the gear
+        (docs/decisions.md#the-motor-inertia-formula).
     motor_torque_constant : float
         Motor torque constant on the motor shaft, N m/A.
     motor_speed_constant : float
@@ -53,8 +55,9 @@ class BallBeamParams:
     rated_voltage : float
         Rated motor voltage, V: the controllers' limit.
     encoder_counts : int
-        Encoder counts per gear turn (the report's 512, docs/decisions.md#the-encoder-resolution: a quantum of 2 pi / 512 at
-        the gear, though a motor-side encoder behind the gearbox would be G times finer).
+        Encoder counts per gear turn (the report's 512: a quantum of 2 pi / 512 at the gear,
+        though a motor-side encoder behind the gearbox would be G times finer;
+        docs/decisions.md#the-encoder-resolution).
     """
 
     g: float = 9.81

@@ -72,7 +72,7 @@ def bar_figure(
     log: bool = False,
     errors: dict[str, Sequence[float]] | None = None,
 ) -> Path:
-    """Grouped bars: one group per label, one bar per series (e.g. published / analytic / MuJoCo)."""
+    """Grouped bars: one group per label, one bar per series (published, analytic, MuJoCo)."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
     width = 0.8 / max(len(series), 1)
     x = np.arange(len(labels))

@@ -1,3 +1,4 @@
-"""Simulation: plants (MuJoCo, analytic, linear) behind one interface, batched plants, the
-closed loop with its sensors, noise and reference, and run files.
+"""Simulation: plants behind one interface, batched plants, the closed loop, run files.
+
+The MuJoCo, analytic and linear plants; the loop with its sensors, noise and reference.
 """

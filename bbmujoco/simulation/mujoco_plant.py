@@ -1,4 +1,4 @@
-"""The MJCF machine stepped by MuJoCo, behind the :class:`~bbmujoco.simulation.plant.Plant` interface."""
+"""The MJCF machine stepped by MuJoCo, behind the Plant interface."""
 
 from __future__ import annotations
 

@@ -35,7 +35,9 @@ class Reference:
                 f"times and {len(values)} values"
             )
         if not all(math.isfinite(v) for v in (*times, *values)):
-            raise InvalidReference(f"reference times and values must be finite, got {times}, {values}")
+            raise InvalidReference(
+                f"reference times and values must be finite, got {times}, {values}"
+            )
         if times[0] != 0.0 or any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise InvalidReference(
                 f"reference times must start at 0 s and increase strictly, got {list(times)}"

@@ -97,9 +97,13 @@ class Run:
         for key, arr in data.items():
             shape = (t.size, *EXTRA_COLUMNS[key]) if key in EXTRA_COLUMNS else None
             if arr.dtype.kind not in "iuf" or arr.ndim == 0 or arr.shape[0] != t.size:
-                raise RunFileError(f"run file {name}: {key} must be numbers with one row per sample")
+                raise RunFileError(
+                    f"run file {name}: {key} must be numbers with one row per sample"
+                )
             if shape is not None and arr.shape != shape:
-                raise RunFileError(f"run file {name}: {key} must have shape {shape}, got {arr.shape}")
+                raise RunFileError(
+                    f"run file {name}: {key} must have shape {shape}, got {arr.shape}"
+                )
         return cls(
             t=t.astype(float),
             x=x.astype(float),

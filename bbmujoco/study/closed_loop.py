@@ -1,5 +1,7 @@
-"""Closed-loop experiments: LQR weight sweeps (E7-E9), tracking on the nonlinear and the linear
-model (E10), the Kalman estimate (E13) and output against state feedback (E14).
+"""Closed-loop experiments: LQR sweeps, tracking, the Kalman estimate, LQG against LQR.
+
+The LQR weight sweeps (E7-E9), tracking on the nonlinear and the linear model (E10), the
+Kalman estimate (E13) and output against state feedback (E14).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ def step_run(
     noise: float = 0.0,
     seed: int = 0,
 ) -> Run:
+    """A closed-loop run from rest at ``r0`` toward the constant reference ``r_ref`` (m)."""
     return simulate(
         plant,
         controller,
@@ -72,12 +75,17 @@ def lqr_rho_sweep(
     return measure
 
 
-def rho_sweep_quantities(rhos: tuple[float, ...], published: dict[str, str]) -> tuple[Quantity, ...]:
+def rho_sweep_quantities(
+    rhos: tuple[float, ...], published: dict[str, str]
+) -> tuple[Quantity, ...]:
+    """The quantities of a rho sweep, with the report's values where it gives them."""
     out = []
     for rho in rhos:
         key = _rho_key(rho)
         out += [
-            Quantity(f"max_V_rho{key}", f"ρ = {key}: largest |V|, V", published.get(f"V{key}", "—")),
+            Quantity(
+                f"max_V_rho{key}", f"ρ = {key}: largest |V|, V", published.get(f"V{key}", "—")
+            ),
             Quantity(
                 f"max_theta_rho{key}",
                 f"ρ = {key}: largest |θ|, rad (π/2: top dead centre)",
@@ -89,6 +97,7 @@ def rho_sweep_quantities(rhos: tuple[float, ...], published: dict[str, str]) -> 
 
 
 def tracking_linear_vs_nonlinear(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E10: the final LQR under the 4 V limit on two steps, nonlinear against linear."""
     plant = make_plant(model, p)
     d = design(plant, 0.5)
     linear = LinearPlant(p, d.lin.A, d.lin.B, d.lin.x0, d.lin.u0)
@@ -123,6 +132,7 @@ def lqg_and_lqr_runs(p: BallBeamParams, model: str, quick: bool) -> tuple[Run, R
 
 
 def kalman_estimate_errors(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E13: the multi-rate Kalman estimate against the true state after 2 s."""
     lqg, _ = lqg_and_lqr_runs(p, model, quick)
     settled = lqg.t >= 2.0
     err = lqg.extra["x_hat"] - lqg.x
@@ -135,6 +145,7 @@ def kalman_estimate_errors(p: BallBeamParams, model: str, quick: bool) -> Outcom
 
 
 def lqg_against_lqr(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E14: output feedback against state feedback on the same step, noise and seed."""
     lqg, lqr = lqg_and_lqr_runs(p, model, quick)
     last = lqg.t >= lqg.t[-1] - 2.0
     values = {

@@ -1,5 +1,7 @@
-"""Noise experiments: the stationary covariance against the Lyapunov predictions (E11) and the
-spread at 1 % and 10 % motor noise (E12).
+"""Noise experiments: the stationary covariance (E11) and the spread under noise (E12).
+
+E11 holds the Monte Carlo covariance against the continuous and the sampled Lyapunov
+predictions; E12 measures the spread at 1 % and 10 % motor noise.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from bbmujoco.study.published import PUBLISHED_LYAPUNOV, PUBLISHED_SIMULINK
 def monte_carlo_study(
     p: BallBeamParams, model: str, d: Design, noise: float, runs: int, duration: float
 ) -> MonteCarlo:
+    """The batched Monte Carlo of the stationary loop under ``noise`` (seeded, 4 V limit)."""
     batch = make_batch(model, p, min(64, runs))
     return monte_carlo(
         batch, d, noise, seed=11, runs=runs, duration=duration, saturation=p.rated_voltage
@@ -27,6 +30,7 @@ def monte_carlo_study(
 
 
 def covariance_against_lyapunov(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E11: the stationary covariance, continuous and sampled Lyapunov against Monte Carlo."""
     d = design(make_plant(model, p), 0.5)
     mc = monte_carlo_study(p, model, d, 0.01, 32 if quick else 128, 20.0 if quick else 40.0)
     pred = predict(d, p, 0.01)
@@ -42,6 +46,7 @@ def covariance_against_lyapunov(p: BallBeamParams, model: str, quick: bool) -> O
 
 
 def covariance_quantities() -> tuple[Quantity, ...]:
+    """E11's quantities: per state, the three covariances, the interval and the ratio."""
     out = []
     for i, name in enumerate(STATE_NAMES):
         out += [
@@ -59,6 +64,7 @@ def covariance_quantities() -> tuple[Quantity, ...]:
 
 
 def noise_level_spread(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E12: standard deviations at 1 % and 10 % motor noise, and a run of each."""
     values: dict[str, float] = {}
     runs: dict[str, Run] = {}
     plant = make_plant(model, p)

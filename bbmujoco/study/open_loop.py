@@ -1,6 +1,7 @@
-"""Open-loop experiments and the model at one point: the motor alone (E1), the fall from a level
-beam (E2), the trim curve (E3), the drift at the trim (E4), a step below it (E5) and the
-linearization at mid-beam (E6).
+"""Open-loop experiments and the model at one point (E1-E6).
+
+The motor alone (E1), the fall from a level beam (E2), the trim curve (E3), the drift at
+the trim (E4), a step below it (E5) and the linearization at mid-beam (E6).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from bbmujoco.study.published import FIG9_OFFSET_V, PUBLISHED_OFFSET_V
 
 
 def motor_step_response(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E1: the motor alone on a 4 V step, with both motor-inertia models."""
     values: dict[str, float] = {}
     runs: dict[str, Run] = {}
     for inertia in ("published", "physical"):
@@ -50,6 +52,7 @@ def _time_to_fraction(t: np.ndarray, y: np.ndarray, target: float, fraction: flo
 
 
 def fall_from_level(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E2: open loop at 0 V from a level beam, ball at rest at 0.5 m: the gear falls."""
     run = simulate(make_plant(model, p), constant(0.0), [0.0, 0.0, 0.5, 0.0], 3.0 if quick else 5.0)
     t90 = _time_to_fraction(run.t, run.x[:, 0], -math.pi / 2, 0.9)
     values = {"t90": t90, "t_ball_off": run.t_ball_off, "theta_final": float(run.x[-1, 0])}
@@ -61,6 +64,7 @@ def fall_from_level(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 def linear_about(
     p: BallBeamParams, model: str, r: float = 0.5
 ) -> tuple[Linearization, LinearPlant]:
+    """The linearization of ``model`` at ``r`` (m) and the linear plant about it."""
     lin = linearize(make_plant(model, p), r)
     return lin, LinearPlant(p, lin.A, lin.B, lin.x0, lin.u0)
 
@@ -72,6 +76,7 @@ def _first_departure(t: np.ndarray, a: np.ndarray, b: np.ndarray, tol: float) ->
 
 
 def trim_curve(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E3: the trim voltage over the beam, and its slope."""
     plant = make_plant(model, p)
     rs = np.linspace(0.1, 0.9, 5 if quick else 9)
     u0 = np.array([trim(plant, r).u0 for r in rs])
@@ -85,6 +90,11 @@ def trim_curve(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 
 
 def drift_at_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E4: open loop at the model's trim, at the report's rounded offset and above it.
+
+    The report's linear model (linearized at the offset voltage itself) beside the one
+    about the true trim.
+    """
     lin, linear = linear_about(p, model)
     duration = 18.0 if quick else 22.0  # the 0.68772 V ball leaves at about 17 s
     own = simulate(make_plant(model, p), constant(lin.u0), lin.x0, duration)
@@ -119,6 +129,7 @@ def drift_at_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 
 
 def step_below_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E5: 0.02 V below the trim, nonlinear against linear: when they part."""
     lin, linear = linear_about(p, model)
     duration = 2.5 if quick else 6.0
     run = simulate(make_plant(model, p), constant(lin.u0 - 0.02), lin.x0, duration)
@@ -135,6 +146,7 @@ def step_below_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
 
 
 def linearization_at_mid_beam(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E6: the entries of A, B and the eigenvalues of A at r = 0.5 m."""
     lin = linearize(make_plant(model, p), 0.5)
     ev = lin.eigenvalues
     complex_pair = ev[np.argmax(np.abs(ev.imag))]

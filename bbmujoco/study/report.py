@@ -65,7 +65,9 @@ def _check_output(out: Path) -> Path:
     try:
         parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OutputPathError(f"output folder {str(out)!r} cannot be created: {exc.strerror}") from None
+        raise OutputPathError(
+            f"output folder {str(out)!r} cannot be created: {exc.strerror}"
+        ) from None
     try:
         probe_folder(parent)
     except OutputPathError as exc:
