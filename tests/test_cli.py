@@ -112,11 +112,23 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message):
     assert refused(res, message, out)
 
 
-@pytest.mark.parametrize("target", ["missing_dir/out.npz", "a_file/out.npz", "."])
-def test_unwritable_output_is_refused_before_running(tmp_path, target):
+@pytest.mark.parametrize(
+    "flag, target, message",
+    [
+        ("--out", "missing_dir/out.npz", "does not exist"),
+        ("--out", "a_file/out.npz", "does not exist"),
+        ("--out", ".", "is a folder"),
+        ("--out", "/proc/x.npz", "takes no new file"),  # os.access says yes here, as root
+        ("--video", "/proc/x.mp4", "takes no new file"),
+    ],
+)
+def test_unwritable_output_is_refused_before_running(tmp_path, flag, target, message):
+    """Refused when parsed: the long simulation never starts (a day of simulated time)."""
     (tmp_path / "a_file").write_text("not a folder")
-    res = run_cli("simulate", "--model", "ode", "--out", str(tmp_path / target))
-    assert res.returncode == 2
+    path = target if target.startswith("/") else str(tmp_path / target)
+    out = ["--out", str(tmp_path / "run.npz")] if flag == "--video" else []
+    res = run_cli("simulate", "--model", "ode", "--duration", "86400", *out, flag, path)
+    assert res.returncode == 2 and f"argument {flag}: " in res.stderr and message in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1 and "Traceback" not in res.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]
 
@@ -166,7 +178,7 @@ def test_simulate_linear_model(tmp_path):
     assert run.meta["model"] == "linear" and run.x[-1, 0] < 0
 
 
-def test_design_json_reproduces_the_seed_gain():
+def test_design_json_reproduces_the_published_gain():
     import json
 
     res = run_cli(
@@ -281,10 +293,29 @@ def test_a_coarser_step_that_divides_the_grid_runs(tmp_path):
 
 
 def test_a_reference_schedule_starting_later_holds_r0_first():
-    from bbmujoco.simulation.loop import Reference
+    from bbmujoco.cli.arguments import reference_items
+    from bbmujoco.simulation.reference import Reference
 
-    ref = Reference.parse("0.8@2,0.3@6", initial=0.5)
+    ref = Reference.schedule(reference_items("0.8@2,0.3@6"), initial=0.5)
     assert [float(ref.at(t)) for t in (0.0, 1.99, 2.0, 5.0, 6.5)] == [0.5, 0.5, 0.8, 0.8, 0.3]
+
+
+@pytest.mark.parametrize(
+    "times, values, message",
+    [
+        ((), (), "as many times as values, at least one"),
+        ((0.0, 1.0), (0.5,), "as many times as values"),
+        ((1.0,), (0.5,), "must start at 0 s"),
+        ((0.0, 2.0, 2.0), (0.5, 0.6, 0.7), "increase strictly"),
+        ((0.0, float("nan")), (0.5, 0.6), "must be finite"),
+    ],
+)
+def test_a_bad_reference_schedule_is_a_typed_error(times, values, message):
+    from bbmujoco.errors import InvalidReference
+    from bbmujoco.simulation.reference import Reference
+
+    with pytest.raises(InvalidReference, match=message):
+        Reference(times, values)
 
 
 @pytest.mark.parametrize(
@@ -328,8 +359,9 @@ def test_a_coarse_step_is_fine_without_noise(tmp_path):
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_a_diverging_simulation_says_so_in_one_line(tmp_path, model):
     """MuJoCo's own warning reaches our one line; nothing lands in the working folder."""
+    volts = "1e5" if model == "mujoco" else "1e9"  # 1e5 V: MuJoCo's accelerations blow up
     res = run_cli(
-        "simulate", "--model", model, "--voltage", "1e9", "--duration", "1", "--out", "div.npz",
+        "simulate", "--model", model, "--voltage", volts, "--duration", "1", "--out", "div.npz",
         cwd=tmp_path,
     )
     assert res.returncode == 1

@@ -17,14 +17,14 @@ def designs(params):
     return {m: design(make_plant(m, params), 0.5) for m in ("mujoco", "ode")}
 
 
-def test_seed_gains_from_the_analytic_model(designs):
+def test_published_gains_from_the_analytic_model(designs):
     d = designs["ode"]
     np.testing.assert_allclose(d.lqr.K, PUBLISHED_K, rtol=1e-3)
     # L from the sensor model's intensities (1.255e-7, 8.33e-7; the report rounded them)
     np.testing.assert_allclose(d.observer.L, PUBLISHED_KO, rtol=5e-3)
 
 
-def test_seed_gains_from_the_mujoco_linearization(designs):
+def test_published_gains_from_the_mujoco_linearization(designs):
     d = designs["mujoco"]
     np.testing.assert_allclose(d.lqr.K, PUBLISHED_K, rtol=0.02)
     # the gains of each sensor on its own states; the cross gains (r, r_dot from the encoder,

@@ -20,7 +20,7 @@ def designs(params):
     return {m: design(make_plant(m, params), 0.5) for m in ("mujoco", "ode")}
 
 
-def test_lyapunov_with_the_seed_k_equals_an_independent_solution():
+def test_lyapunov_with_the_published_k_equals_an_independent_solution():
     """Solve A_cl S + S A_cl' + B Sw B' = 0 by Kronecker vectorization; and the report's Sigma."""
     Sw = (0.01 * 4.0) ** 2
     S = lyapunov_covariance(PUBLISHED_A, PUBLISHED_B_COLUMN, PUBLISHED_K, Sw)

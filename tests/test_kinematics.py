@@ -33,7 +33,7 @@ def test_derivatives_against_finite_differences(params, form):
     )
 
 
-def test_closed_form_is_the_seed_approximation(params):
+def test_closed_form_is_the_report_approximation(params):
     exact, approx = kin.exact(params, THETA), kin.closed_form(params, THETA)
     d, L, A = params.gear_length, params.beam_length, params.lever_length
     np.testing.assert_allclose(approx.alpha, np.arcsin(d / L * np.sin(THETA)))

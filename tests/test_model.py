@@ -37,7 +37,7 @@ def test_mjcf_values_equal_the_default_parameters(params):
     assert as_written.opt.timestep == built.opt.timestep == 0.001
 
 
-def test_mjcf_holds_the_seed_values_where_they_appear_directly(params):
+def test_mjcf_holds_the_published_values_where_they_appear_directly(params):
     m = _file_model(M.MACHINE_XML)
     assert m.body("beam").mass[0] == params.beam_mass
     assert m.body("ball").mass[0] == params.ball_mass

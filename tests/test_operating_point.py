@@ -23,7 +23,7 @@ def lins(plants):
 
 
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
-def test_seed_table_at_mid_beam(lins, model):
+def test_published_table_at_mid_beam(lins, model):
     lin = lins[model]
     assert lin.u0 == pytest.approx(PUBLISHED_U0, rel=1e-3)
     np.testing.assert_allclose(lin.A, PUBLISHED_A, rtol=0.01, atol=0.01)

@@ -142,7 +142,9 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             ),
         ),
         measure=drift_at_the_trim,
-        figures=fig.compare_models("seed_offset", "open loop at 0.68772 V", with_linear="linear"),
+        figures=fig.compare_models(
+            "published_offset", "open loop at 0.68772 V", with_linear="linear"
+        ),
         video="v0688",
     ),
     Experiment(

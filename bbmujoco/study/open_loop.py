@@ -98,19 +98,21 @@ def drift_at_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     lin, linear = linear_about(p, model)
     duration = 18.0 if quick else 22.0  # the 0.68772 V ball leaves at about 17 s
     own = simulate(make_plant(model, p), constant(lin.u0), lin.x0, duration)
-    seed_offset = simulate(make_plant(model, p), constant(PUBLISHED_OFFSET_V), lin.x0, duration)
+    published_offset = simulate(
+        make_plant(model, p), constant(PUBLISHED_OFFSET_V), lin.x0, duration
+    )
     # the report's linmod took its linearization at the offset voltage itself, so its linear
     # model sits still there by construction (Fig. 11: "wrongly indicates that the system is
     # stable"); about the true trim the linear model drifts away too
-    seed_linmod = LinearPlant(p, lin.A, lin.B, lin.x0, PUBLISHED_OFFSET_V)
-    seed_linear = simulate(seed_linmod, constant(PUBLISHED_OFFSET_V), lin.x0, duration)
+    published_linmod = LinearPlant(p, lin.A, lin.B, lin.x0, PUBLISHED_OFFSET_V)
+    published_linear = simulate(published_linmod, constant(PUBLISHED_OFFSET_V), lin.x0, duration)
     trim_linear = simulate(linear, constant(PUBLISHED_OFFSET_V), lin.x0, duration)
     above = simulate(make_plant(model, p), constant(FIG9_OFFSET_V), lin.x0, duration)
     on = own.t < own.t_ball_off if math.isfinite(own.t_ball_off) else np.ones(own.t.size, bool)
     values = {
         "r_drift_own_trim": float(np.abs(own.x[on, 2] - lin.r).max()),
         "t_ball_off_own_trim": own.t_ball_off,
-        "t_ball_off_seed_offset": seed_offset.t_ball_off,
+        "t_ball_off_seed_offset": published_offset.t_ball_off,
         "t_linear_trim_leaves": trim_linear.t_ball_off,
         "t_ball_off_0688": above.t_ball_off,
         "r_off_0688": float(np.interp(above.t_ball_off, above.t, above.x[:, 2]))
@@ -120,8 +122,8 @@ def drift_at_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     }
     runs = {
         "own_trim": own,
-        "seed_offset": seed_offset,
-        "linear": seed_linear,
+        "published_offset": published_offset,
+        "linear": published_linear,
         "linear_about_trim": trim_linear,
         "v0688": above,
     }
