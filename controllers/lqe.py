@@ -12,7 +12,6 @@ The discrete filter a rig runs is in :mod:`controllers.kalman_filter` and
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -24,6 +23,7 @@ from controllers.validation import (
     input_vector,
     output_matrix,
     positive_scalar,
+    python_control,
     require_controllable,
     require_observable,
     require_stable,
@@ -124,7 +124,7 @@ def design_lqe(
     Sv_ = _intensity(Sv, C_.shape[0])
     require_observable(A_, C_, "(A, C)")
     require_controllable(A_, B_, "(A, B)")
-    L, P, _ = checked_solve(control.lqe, A_, B_, C_, Sw, Sv_)
+    L, P, _ = checked_solve(python_control().lqe, A_, B_, C_, Sw, Sv_)
     L = np.asarray(L, dtype=float)
     eigenvalues = np.linalg.eigvals(A_ - L @ C_)
     require_stable(eigenvalues, "the observer error dynamics A - L C")

@@ -12,7 +12,6 @@ voltage (V), both as deviations from the linearization point.
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -21,6 +20,7 @@ from controllers.validation import (
     checked_solve,
     input_vector,
     positive_scalar,
+    python_control,
     require_controllable,
     require_stable,
     state_matrix,
@@ -108,7 +108,7 @@ def design_lqr(A: ArrayLike, B: ArrayLike, q: Sequence[float], rho: float) -> Lq
     A_, B_ = state_matrix(A), input_vector(B)[:, None]
     Q, R = lqr_weights(q, rho)
     require_controllable(A_, B_, "(A, B)")
-    K, P = _gain(checked_solve(control.lqr, A_, B_, Q, R))
+    K, P = _gain(checked_solve(python_control().lqr, A_, B_, Q, R))
     eigenvalues = np.linalg.eigvals(A_ - B_ * K)
     require_stable(eigenvalues, "the LQR closed loop A - B K")
     return LqrDesign(K=K, P=P, closed_loop_eigenvalues=eigenvalues)
@@ -157,7 +157,7 @@ def design_dlqr(A: ArrayLike, B: ArrayLike, q: Sequence[float], rho: float, dt: 
     # small dt (Ad - I ~ A dt, Bd ~ B dt), so the rank test runs on it.
     require_controllable(Ad - np.eye(len(Ad)), Bd, f"the sampled pair (Ad, Bd) at dt = {dt:g} s")
     Qd, Nd, Rd = sampled_cost(A_, B_, Q, R, dt)
-    K, P = _gain(checked_solve(control.dlqr, Ad, Bd, Qd, Rd, Nd))
+    K, P = _gain(checked_solve(python_control().dlqr, Ad, Bd, Qd, Rd, Nd))
     eigenvalues = np.linalg.eigvals(Ad - Bd * K)
     require_stable(eigenvalues, "the LQR closed loop Ad - Bd K", True)
     return LqrDesign(K=K, P=P, closed_loop_eigenvalues=eigenvalues, dt=dt)

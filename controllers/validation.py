@@ -6,6 +6,7 @@ the bad value and what is allowed.
 
 import math
 from collections.abc import Callable, Sequence
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -177,6 +178,17 @@ def require_stable(eigenvalues: NDArray[np.complex128], what: str, discrete: boo
             raise DesignError(
                 f"{what} must be Hurwitz, got an eigenvalue with real part {worst:.6g}"
             )
+
+
+def python_control() -> ModuleType:
+    """python-control, imported on first use.
+
+    Its import takes seconds (most of it scipy.signal); a command that designs nothing (a
+    trim, an open-loop run, a replay) should not wait for it.
+    """
+    import control
+
+    return control
 
 
 def checked_solve(solver: Callable[..., Any], *args: Any) -> Any:

@@ -5,6 +5,7 @@ import sys
 
 import numpy as np
 import pytest
+from cli_runner import run_in_process
 
 from bbmujoco.cli import main
 from bbmujoco.simulation.run import Run
@@ -20,6 +21,9 @@ def refused(res, message, *outputs):
 
 
 def run_cli(*args, cwd=None):
+    """The command line in-process; in a real process when it must run in folder ``cwd``."""
+    if cwd is None:
+        return run_in_process(*args)
     return subprocess.run(
         [sys.executable, "-m", "bbmujoco", *args],
         capture_output=True,

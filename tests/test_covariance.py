@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+from cli_runner import run_in_process
 from published import PUBLISHED_A, PUBLISHED_B_COLUMN, PUBLISHED_K
 
 from bbmujoco.analysis.covariance import monte_carlo, predict
@@ -147,10 +148,5 @@ def test_covariance_cli_json():
     ],
 )
 def test_covariance_bad_input(args, message):
-    res = subprocess.run(
-        [sys.executable, "-m", "bbmujoco", "covariance", "--model", "ode", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    res = run_in_process("covariance", "--model", "ode", *args)
     assert res.returncode == 2 and message in res.stderr

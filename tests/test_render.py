@@ -7,6 +7,7 @@ import sys
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from cli_runner import run_in_process
 
 from bbmujoco.cli import main
 from bbmujoco.errors import UserError
@@ -107,8 +108,11 @@ def test_bad_sizes(tmp_path, capsys, closed_loop_run, text, message):
 
 
 def _cli(*args, env=None):
+    """The command line in-process; in a real process when it needs its own environment."""
     import os
 
+    if env is None:
+        return run_in_process(*args)
     full_env = dict(os.environ, **(env or {}))
     return subprocess.run(
         [sys.executable, "-m", "bbmujoco", *args],
