@@ -32,6 +32,45 @@ def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_]:
     return (r >= 0.0) & (r <= p.beam_length)
 
 
+def rates(
+    p: BallBeamParams,
+    x: tuple,
+    voltage: float | NDArray[np.float64],
+    kinematics: str = "closed-form",
+    ops: kin.Ops = kin.VECTOR,
+) -> tuple:
+    """The ODE's right-hand side on the state's components: ``(theta_dot, theta_dd, r_dot, r_dd)``.
+
+    ``x`` is ``(theta, theta_dot, r, r_dot)``: four floats with ``ops=kin.SCALAR``, or four
+    arrays of one shape with ``kin.VECTOR`` (``voltage`` broadcast against them). The one
+    formula serves both: the analytic plant integrates one machine on floats, the batch many
+    on arrays.
+    """
+    th, thd, r, rd = x
+    lk = kin.linkage(p, th, kinematics, ops)
+    M, J, R = p.ball_mass, p.ball_inertia, p.ball_radius
+    L, d = p.beam_length, p.gear_length
+    on = (r >= 0.0) & (r <= L)  # a bool or a boolean array: 1 on the beam, 0 off it
+    r_load = on * r
+    beam_inertia = J + p.beam_inertia + M * r_load**2 + p.lever_mass * L**2
+    j_theta = (
+        p.motor_inertia
+        + p.gear_inertia
+        + beam_inertia * lk.dalpha**2
+        + p.lever_inertia * lk.dbeta**2
+    )
+    coriolis = -(beam_inertia * lk.dalpha * lk.ddalpha + p.lever_inertia * lk.dbeta * lk.ddbeta)
+    gravity = p.g * (
+        (M * r_load + p.beam_mass * L / 2.0 + p.lever_mass * L) * lk.dsin_alpha
+        + p.gear_mass * d / 2.0 * ops.cos(th)
+    )
+    torque = p.kv * voltage - p.kb * thd
+    thdd = (coriolis * thd**2 - gravity + torque) / j_theta
+    alpha_dot = lk.dalpha * thd
+    rdd = on * ((M * r * alpha_dot**2 - M * p.g * ops.sin(lk.alpha)) / (J / R**2 + M))
+    return thd, thdd, rd, rdd
+
+
 def derivatives(
     p: BallBeamParams, x: ArrayLike, voltage: ArrayLike, kinematics: str = "closed-form"
 ) -> NDArray[np.float64]:
@@ -54,29 +93,9 @@ def derivatives(
         ``[theta_dot, theta_dd, r_dot, r_dd]``.
     """
     x = np.asarray(x, dtype=float)
-    th, thd, r, rd = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-    lk = kin.linkage(p, th, kinematics)
-    M, J, R = p.ball_mass, p.ball_inertia, p.ball_radius
-    L, d = p.beam_length, p.gear_length
-    on = on_beam(p, r)
-    r_load = np.where(on, r, 0.0)
-    beam_inertia = J + p.beam_inertia + M * r_load**2 + p.lever_mass * L**2
-    j_theta = (
-        p.motor_inertia
-        + p.gear_inertia
-        + beam_inertia * lk.dalpha**2
-        + p.lever_inertia * lk.dbeta**2
-    )
-    coriolis = -(beam_inertia * lk.dalpha * lk.ddalpha + p.lever_inertia * lk.dbeta * lk.ddbeta)
-    gravity = p.g * (
-        (M * r_load + p.beam_mass * L / 2.0 + p.lever_mass * L) * lk.dsin_alpha
-        + p.gear_mass * d / 2.0 * np.cos(th)
-    )
-    torque = p.kv * np.asarray(voltage, dtype=float) - p.kb * thd
-    thdd = (coriolis * thd**2 - gravity + torque) / j_theta
-    alpha_dot = lk.dalpha * thd
-    rdd = np.where(on, (M * r * alpha_dot**2 - M * p.g * np.sin(lk.alpha)) / (J / R**2 + M), 0.0)
-    return np.stack([thd, thdd, rd, rdd], axis=-1)
+    components = (x[..., 0], x[..., 1], x[..., 2], x[..., 3])
+    out = rates(p, components, np.asarray(voltage, dtype=float), kinematics)
+    return np.stack(np.broadcast_arrays(*out), axis=-1)
 
 
 def jacobian(
@@ -122,17 +141,20 @@ def jacobian(
     return A, B
 
 
-def rk4(
-    f: Callable[[NDArray[np.float64]], NDArray[np.float64]],
-    x: NDArray[np.float64],
-    h: float,
-    nsteps: int,
-) -> NDArray[np.float64]:
-    """``nsteps`` classical Runge-Kutta steps of size ``h`` (s) of ``x' = f(x)``."""
+def rk4(f: Callable[[tuple], tuple], x: tuple, h: float, nsteps: int) -> tuple:
+    """``nsteps`` classical Runge-Kutta steps of size ``h`` (s) of ``x' = f(x)``.
+
+    The state is a tuple of components, floats or arrays alike (see :func:`rates`): on
+    floats a step is plain arithmetic, on arrays it is vectorized over them.
+    """
+    half, sixth = 0.5 * h, h / 6.0
     for _ in range(nsteps):
         k1 = f(x)
-        k2 = f(x + 0.5 * h * k1)
-        k3 = f(x + 0.5 * h * k2)
-        k4 = f(x + h * k3)
-        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        k2 = f(tuple(a + half * b for a, b in zip(x, k1, strict=True)))
+        k3 = f(tuple(a + half * b for a, b in zip(x, k2, strict=True)))
+        k4 = f(tuple(a + h * b for a, b in zip(x, k3, strict=True)))
+        x = tuple(
+            a + sixth * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+            for a, b1, b2, b3, b4 in zip(x, k1, k2, k3, k4, strict=True)
+        )
     return x

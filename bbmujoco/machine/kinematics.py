@@ -1,6 +1,8 @@
 """Four-bar kinematics: beam angle alpha and lever angle beta from the gear angle theta.
 
-Two forms, both vectorized over theta:
+Two forms, each evaluated with numpy over arrays of theta (:data:`VECTOR`, the default) or
+with ``math`` on one float (:data:`SCALAR`: the same formulas at a fraction of numpy's
+per-call cost, for the analytic plant's integration step):
 
 * :func:`exact` solves the loop (Freudenstein's equation) as the intersection of two circles:
   the beam end on radius L about the pivot and on radius A about the gear tip.
@@ -15,6 +17,8 @@ angle from the vertical, positive when the beam end is on the +x side of the gea
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -23,6 +27,47 @@ from numpy.typing import ArrayLike, NDArray
 from bbmujoco.machine.params import BallBeamParams
 
 KINEMATICS = ("closed-form", "exact")
+
+
+class Ops(NamedTuple):
+    """The elementary functions a formula is evaluated with: numpy's or ``math``'s."""
+
+    asarray: Callable
+    sin: Callable
+    cos: Callable
+    asin: Callable
+    acos: Callable
+    atan2: Callable
+    hypot: Callable
+    clip: Callable
+    #: an angle wrapped to [-pi, pi]
+    wrap: Callable
+
+
+#: numpy: arrays of any shape.
+VECTOR = Ops(
+    lambda v: np.asarray(v, dtype=float),
+    np.sin,
+    np.cos,
+    np.arcsin,
+    np.arccos,
+    np.arctan2,
+    np.hypot,
+    np.clip,
+    lambda a: np.angle(np.exp(1j * a)),
+)
+#: ``math``: one float.
+SCALAR = Ops(
+    float,
+    math.sin,
+    math.cos,
+    math.asin,
+    math.acos,
+    math.atan2,
+    math.hypot,
+    lambda v, low, high: min(max(v, low), high),
+    lambda a: math.remainder(a, 2.0 * math.pi),
+)
 
 
 class Linkage(NamedTuple):
@@ -49,14 +94,14 @@ class Linkage(NamedTuple):
     dsin_alpha: NDArray[np.float64]
 
 
-def closed_form(p: BallBeamParams, theta: ArrayLike) -> Linkage:
+def closed_form(p: BallBeamParams, theta: ArrayLike, ops: Ops = VECTOR) -> Linkage:
     """Return the report's closed-form linkage angles and rates at gear angle(s) ``theta``."""
-    th = np.asarray(theta, dtype=float)
+    th = ops.asarray(theta)
     d, L, A = p.gear_length, p.beam_length, p.lever_length
-    s, c = np.sin(th), np.cos(th)
+    s, c = ops.sin(th), ops.cos(th)
     return Linkage(
-        alpha=np.arcsin(d / L * s),
-        beta=np.arcsin(d / A * (1.0 - c)),
+        alpha=ops.asin(d / L * s),
+        beta=ops.asin(d / A * (1.0 - c)),
         dalpha=d / L * c,
         dbeta=d / A * s,
         ddalpha=-d / L * s,
@@ -73,27 +118,26 @@ def gear_tip(p: BallBeamParams, theta: ArrayLike) -> NDArray[np.float64]:
     return np.stack([hx + d * np.cos(th), hz + d * np.sin(th)], axis=-1)
 
 
-def exact(p: BallBeamParams, theta: ArrayLike) -> Linkage:
+def exact(p: BallBeamParams, theta: ArrayLike, ops: Ops = VECTOR) -> Linkage:
     """Return the exact four-bar angles and their theta-derivatives at ``theta``.
 
     The beam end P = L (cos alpha, sin alpha) satisfies |P - T| = A with T the gear tip:
     T . (cos alpha, sin alpha) = (L^2 + |T|^2 - A^2) / (2 L), solved on the branch that is
     alpha = 0 at theta = 0. The derivatives follow by implicit differentiation of the loop.
     """
-    th = np.asarray(theta, dtype=float)
+    th = ops.asarray(theta)
     L, A, d = p.beam_length, p.lever_length, p.gear_length
-    T = gear_tip(p, th)
-    tx, tz = T[..., 0], T[..., 1]
-    rho = np.hypot(tx, tz)
+    (hx, hz), cth, sth = p.gear_hinge, ops.cos(th), ops.sin(th)
+    tx, tz = hx + d * cth, hz + d * sth  # the gear tip T
+    rho = ops.hypot(tx, tz)
     k = (L**2 + rho**2 - A**2) / (2.0 * L)
-    alpha = np.arctan2(tz, tx) + np.arccos(np.clip(k / rho, -1.0, 1.0))
-    alpha = np.angle(np.exp(1j * alpha))  # wrap to (-pi, pi]
-    ca, sa = np.cos(alpha), np.sin(alpha)
+    alpha = ops.wrap(ops.atan2(tz, tx) + ops.acos(ops.clip(k / rho, -1.0, 1.0)))
+    ca, sa = ops.cos(alpha), ops.sin(alpha)
     # Lever vector u = P - T, and the derivatives of P (per alpha) and T (per theta).
     ux, uz = L * ca - tx, L * sa - tz
     dPx, dPz = -L * sa, L * ca
-    dTx, dTz = -d * np.sin(th), d * np.cos(th)
-    ddTx, ddTz = -d * np.cos(th), -d * np.sin(th)
+    dTx, dTz = -d * sth, d * cth
+    ddTx, ddTz = -d * cth, -d * sth
     num = ux * dTx + uz * dTz
     den = ux * dPx + uz * dPz
     dalpha = num / den
@@ -103,7 +147,7 @@ def exact(p: BallBeamParams, theta: ArrayLike) -> Linkage:
     # P'' = -P
     dden = dux * dPx + duz * dPz - (ux * L * ca + uz * L * sa) * dalpha
     ddalpha = (dnum * den - num * dden) / den**2
-    beta = np.arctan2(ux, uz)
+    beta = ops.atan2(ux, uz)
     dbeta = (uz * dux - ux * duz) / A**2
     # u'' = P'' alpha'^2 + P' alpha'' - T''
     ddux = -L * ca * dalpha**2 + dPx * ddalpha - ddTx
@@ -120,12 +164,14 @@ def exact(p: BallBeamParams, theta: ArrayLike) -> Linkage:
     )
 
 
-def linkage(p: BallBeamParams, theta: ArrayLike, kinematics: str = "exact") -> Linkage:
+def linkage(
+    p: BallBeamParams, theta: ArrayLike, kinematics: str = "exact", ops: Ops = VECTOR
+) -> Linkage:
     """Dispatch to :func:`exact` or :func:`closed_form` by name (see ``KINEMATICS``)."""
     if kinematics == "exact":
-        return exact(p, theta)
+        return exact(p, theta, ops)
     if kinematics == "closed-form":
-        return closed_form(p, theta)
+        return closed_form(p, theta, ops)
     raise ValueError(f"kinematics must be one of {', '.join(KINEMATICS)}, got {kinematics!r}")
 
 

@@ -115,11 +115,11 @@ class AnalyticBatch:
         """Integrate ``nsteps`` RK4 steps at constant voltages."""
         v = np.asarray(voltage, dtype=float)
 
-        def f(state: NDArray[np.float64]) -> NDArray[np.float64]:
-            return analytic.derivatives(self.params, state, v, self.kinematics)
+        def f(state: tuple) -> tuple:
+            return analytic.rates(self.params, state, v, self.kinematics)
 
         with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
-            x = analytic.rk4(f, self._x, self.timestep, nsteps)
+            x = np.column_stack(analytic.rk4(f, tuple(self._x.T), self.timestep, nsteps))
         if not np.all(np.isfinite(x)):
             raise SimulationDiverged("the analytic model diverged in a batched run")
         self._x = x

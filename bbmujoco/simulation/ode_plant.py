@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco.errors import SimulationDiverged
 from bbmujoco.machine import analytic
-from bbmujoco.machine.kinematics import KINEMATICS
+from bbmujoco.machine.kinematics import KINEMATICS, SCALAR
 from bbmujoco.machine.params import BallBeamParams
 from controllers import C_MEASURED
 
@@ -56,12 +58,19 @@ class AnalyticPlant:
         return C_MEASURED.copy()
 
     def advance(self, voltage: float, nsteps: int) -> None:
-        """Integrate ``nsteps`` RK4 steps at constant ``voltage``."""
-        with np.errstate(over="ignore", invalid="ignore"):  # divergence is checked below
-            x = analytic.rk4(lambda s: self.derivative(s, voltage), self._x, self.timestep, nsteps)
-        if not np.all(np.isfinite(x)):
+        """Integrate ``nsteps`` RK4 steps at constant ``voltage``, on Python floats."""
+        p, kinematics, volts = self.params, self.kinematics, float(voltage)
+
+        def f(x: tuple) -> tuple:
+            return analytic.rates(p, x, volts, kinematics, SCALAR)
+
+        try:
+            x = analytic.rk4(f, tuple(self._x.tolist()), self.timestep, nsteps)
+        except (OverflowError, ValueError, ZeroDivisionError):  # math's way to say "diverged"
+            x = (math.nan,) * 4
+        if not all(map(math.isfinite, x)):
             raise SimulationDiverged(f"the analytic model diverged at t={self.time:.3f} s")
-        self._x = x
+        self._x = np.array(x)
         self._steps += nsteps
 
     def state(self) -> NDArray[np.float64]:
