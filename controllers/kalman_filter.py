@@ -21,26 +21,9 @@ class MultiRateKalman(MultiRateEstimator):
 
     Parameters
     ----------
-    A : array_like, shape (4, 4)
-        State matrix of the linearization, 1/s.
-    B : array_like, shape (4,) or (4, 1)
-        Voltage input matrix.
-    dt : float
-        Base (encoder and control) period, s (> 0).
-    Sw : float
-        Motor-noise intensity, V^2 s (> 0).
-    var_theta : float
-        Encoder reading variance, rad^2 (> 0).
-    var_r : float
-        Ultrasonic reading variance, m^2 (> 0).
-    r_period_steps : int
-        Ultrasonic period in base periods; used for the periodic steady state.
-    r_delay_steps : int
-        Ultrasonic delay in base periods (0 ignores the delay).
-    x_lin : array_like, shape (4,), optional
-        Operating point of the linearization (default zero), SI units.
-    u_lin : float
-        Trim voltage at ``x_lin``, V.
+    A, B, dt, Sw, var_theta, var_r, r_period_steps, r_delay_steps, x_lin, u_lin
+        The model, the noise and the operating point, as for
+        :class:`~controllers.multirate_filter.MultiRateEstimator`.
     x0 : array_like, shape (4,), optional
         Initial estimate, absolute (default ``x_lin``); see :meth:`reset`.
     P0 : array_like, shape (4, 4), optional

@@ -12,7 +12,7 @@ from bbmujoco.simulation.loop import ConstantVoltage, simulate
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.plant import centred_jacobian
 from bbmujoco.simulation.reference import Reference
-from controllers import C_MEASURED, Controller, LqgController, MultiRateKalman, Observation
+from controllers import C_MEASURED, Controller, MultiRateKalman, Observation
 
 PLANTS = ["mujoco-callback", "mujoco-native", "ode-closed-form", "ode-exact", "linear"]
 
@@ -70,24 +70,11 @@ def test_only_mujoco_reports_a_loop_gap(plants):
 
 def _controllers(params):
     d = design(make_plant("ode", params), 0.5)
-    s = d.sensors
-    full = MultiRateKalman(
-        d.lin.A,
-        d.lin.B,
-        s.control_period,
-        d.Sw,
-        s.encoder_variance(),
-        s.ultrasonic_variance(params),
-        r_period_steps=s.steps(s.ultrasonic_period),
-        r_delay_steps=s.steps(s.ultrasonic_delay),
-        x_lin=d.lin.x0,
-        u_lin=d.lin.u0,
-    )
     return {
         "open": ConstantVoltage(0.7),
         "lqr": d.state_feedback(),
         "lqg-fixed-gain": d.lqg(params),
-        "lqg-full": LqgController(d.state_feedback(), full),
+        "lqg-full": d.lqg(params, MultiRateKalman),
     }
 
 

@@ -86,7 +86,7 @@ def test_exact_kinematics_ode_is_closer_to_mujoco_at_large_angles(params):
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_e4_published_offset_ball_leaves_the_free_end_near_17s(params, model):
     out = by_id("E4").measure(params, model, False)
-    assert 15.0 < out.values["t_ball_off_seed_offset"] < 19.0
+    assert 15.0 < out.values["t_ball_off_published_offset"] < 19.0
     run = out.runs["published_offset"]
     assert run.x[np.searchsorted(run.t, run.t_ball_off), 2] > params.beam_length
     # about the true trim the linear model drifts away too, on its own exponential

@@ -16,8 +16,10 @@ from conftest import QUICK_STUDY
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
-#: Flags appended to the README's long commands under test: same work, fewer or shorter runs.
+#: Flags appended to the README's long commands under test: the same work, fewer or shorter
+#: runs, and videos at the quick study's size and rate.
 QUICK = {"bench": ["--quick"], "covariance": ["--runs", "8", "--duration", "8"]}
+QUICK_VIDEO = ["--size", "640x360", "--fps", "15"]
 
 
 def _next_steps_commands() -> list[str]:
@@ -41,7 +43,10 @@ def test_the_readme_commands_run(tmp_path, quick_study):
             shutil.copytree(quick_study / "runs" / "study", tmp_path / "runs" / "study")
             continue
         if words[0] == ".venv/bin/bbmujoco":
-            words = [sys.executable, "-m", "bbmujoco", *words[1:], *QUICK.get(words[1], [])]
+            quick = QUICK.get(words[1], [])
+            if words[1] == "animate" or "--video" in words:
+                quick = QUICK_VIDEO
+            words = [sys.executable, "-m", "bbmujoco", *words[1:], *quick]
         elif words[0] == ".venv/bin/python":
             words = [sys.executable, *words[1:]]
         res = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, timeout=600)

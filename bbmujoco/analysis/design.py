@@ -21,6 +21,7 @@ from controllers import (
     FixedGainKalman,
     LqgController,
     LqrDesign,
+    MultiRateEstimator,
     ObserverDesign,
     StateFeedback,
     design_dlqr,
@@ -66,14 +67,19 @@ class Design:
         """The law u = u0 - K (x - x_ref) on the true state."""
         return StateFeedback(self.lqr.K, self.lin.u0)
 
-    def lqg(self, p: BallBeamParams) -> LqgController:
-        """The multi-rate Kalman filter (encoder every period, delayed ultrasonic) feeding K.
+    def estimator(
+        self,
+        p: BallBeamParams,
+        kind: type[MultiRateEstimator] = FixedGainKalman,
+    ) -> MultiRateEstimator:
+        """The rig's multi-rate Kalman filter for this design's model, sensors and noise.
 
-        The filter runs on its periodic steady-state gains, as a rig's would: started in
-        that steady state it gives the full filter's estimates (a test holds them equal).
+        ``kind``: :class:`~controllers.FixedGainKalman` (the periodic steady-state gains, as
+        a rig runs it) or :class:`~controllers.MultiRateKalman` (the full covariance
+        recursion; the same estimates from the steady state, at many times the cost).
         """
         s = self.sensors
-        estimator = FixedGainKalman(
+        return kind(
             self.lin.A,
             self.lin.B,
             s.control_period,
@@ -85,7 +91,17 @@ class Design:
             x_lin=self.lin.x0,
             u_lin=self.lin.u0,
         )
-        return LqgController(self.state_feedback(), estimator)
+
+    def lqg(
+        self, p: BallBeamParams, kind: type[MultiRateEstimator] = FixedGainKalman
+    ) -> LqgController:
+        """The multi-rate Kalman filter (encoder every period, delayed ultrasonic) feeding K.
+
+        By default the filter runs on its periodic steady-state gains, as a rig's would:
+        started in that steady state it gives the full filter's estimates (a test holds
+        them equal).
+        """
+        return LqgController(self.state_feedback(), self.estimator(p, kind))
 
 
 def design(

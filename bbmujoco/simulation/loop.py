@@ -2,10 +2,11 @@
 
 Once per control period the loop reads the plant, produces the sensor readings, asks the
 controller for a voltage, saturates it and holds it; the motor noise (a new sample every
-:data:`~bbmujoco.simulation.sensors.NOISE_HOLD`
-s) is added on top, so the plant is advanced in chunks
-split at the noise boundaries. Sampling, hold, saturation, noise and sensors live here, not
-in the plant or the controller.
+:data:`~bbmujoco.simulation.sensors.NOISE_HOLD` s) is added on top, so the plant is
+advanced in chunks split at the noise boundaries. Sampling, hold, saturation, noise and
+sensors live here, not in the plant or the controller; what the plant reports about itself
+(:meth:`~bbmujoco.simulation.plant.Plant.diagnostics`) and the controller's estimate
+(:meth:`~controllers.Controller.estimate`) go into the run.
 """
 
 from __future__ import annotations
@@ -91,8 +92,9 @@ def simulate(
         Sampled every control period: ``t``, ``x``, ``u`` (the saturated command, noise
         excluded), ``t_ball_off`` (the first sample off the beam; the run goes on to the
         end); ``extra`` holds ``r_ref``, ``y`` (encoder and ultrasonic
-        readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for an
-        observer, ``x_hat``. MuJoCo runs record ``meta["max_loop_gap"]``.
+        readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for a
+        controller with an estimate, ``x_hat``; ``meta`` holds the plant's diagnostics
+        (MuJoCo: ``max_loop_gap``).
     """
     sensors = sensors or SensorConfig.for_params(plant.params)
     x0 = np.array(x0, dtype=float)  # a copy: the run's first sample

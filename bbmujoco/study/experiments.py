@@ -126,7 +126,9 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             Quantity("r_drift_own_trim", "own trim: largest ball drift on the beam, m", "—"),
             Quantity("t_ball_off_own_trim", "own trim: ball leaves at, s", "— (unstable)"),
             Quantity(
-                "t_ball_off_seed_offset", "0.68772 V: ball leaves the free end at, s", "about 17"
+                "t_ball_off_published_offset",
+                "0.68772 V: ball leaves the free end at, s",
+                "about 17",
             ),
             Quantity(
                 "t_linear_trim_leaves",

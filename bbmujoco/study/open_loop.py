@@ -112,7 +112,7 @@ def drift_at_the_trim(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     values = {
         "r_drift_own_trim": float(np.abs(own.x[on, 2] - lin.r).max()),
         "t_ball_off_own_trim": own.t_ball_off,
-        "t_ball_off_seed_offset": published_offset.t_ball_off,
+        "t_ball_off_published_offset": published_offset.t_ball_off,
         "t_linear_trim_leaves": trim_linear.t_ball_off,
         "t_ball_off_0688": above.t_ball_off,
         "r_off_0688": float(np.interp(above.t_ball_off, above.t, above.x[:, 2]))
