@@ -12,6 +12,7 @@ SOURCES = [
     *ROOT.glob("controllers/*.py"),
     *ROOT.glob("tests/*.py"),
 ]
+PATH = re.compile(r"`((?:bbmujoco|controllers|mjcf|tests|scripts)/[\w/.]+)`")
 LINK = re.compile(r"docs/([\w-]+\.md)(?:#([\w-]+))?")
 
 
@@ -52,3 +53,12 @@ def test_the_docs_index_lists_every_page():
     for page in (ROOT / "docs").glob("*.md"):
         if page.name != "README.md":
             assert f"({page.name})" in index or f"{page.name}" in index, page.name
+
+
+def test_every_path_the_docs_name_exists():
+    named = 0
+    for page in [ROOT / "README.md", *ROOT.glob("docs/*.md"), ROOT / "mjcf" / "README.md"]:
+        for path in PATH.findall(page.read_text()):
+            assert (ROOT / path.rstrip("/")).exists(), f"{page.name} names {path}"
+            named += 1
+    assert named >= 20
