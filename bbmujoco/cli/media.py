@@ -30,6 +30,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     a.add_params(p)
     p.add_argument("--out", default="runs/study", metavar="DIR", help="output folder")
     p.add_argument("--quick", action="store_true", help="shorter runs (for tests)")
+    p.add_argument(
+        "--jobs", type=a.integer(0, 256), default=0, help="worker processes (0: one per core)"
+    )
     p.set_defaults(func=run_reproduce)
 
 
@@ -63,5 +66,5 @@ def run_reproduce(args: argparse.Namespace) -> int:
     from bbmujoco.study.report import reproduce
 
     p = load_params(args.params)
-    reproduce(p, Path(args.out), quick=args.quick)
+    reproduce(p, Path(args.out), quick=args.quick, jobs=args.jobs)
     return 0

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from bbmujoco.errors import OutputPathError
@@ -10,7 +14,7 @@ from bbmujoco.files import atomic_folder, probe_folder
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.progress import progress_bar
 from bbmujoco.study.definitions import Experiment, Outcome
-from bbmujoco.study.experiments import EXPERIMENTS
+from bbmujoco.study.experiments import EXPERIMENTS, by_id
 
 MODELS = ("ode", "mujoco")
 
@@ -88,14 +92,48 @@ def _check_output(out: Path) -> Path:
     return parent
 
 
-def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, dict[str, Outcome]]:
+def _measure(p: BallBeamParams, exp_id: str, model: str, quick: bool) -> Outcome:
+    """One experiment on one model (in a worker process: looked up by id, not pickled)."""
+    return by_id(exp_id).measure(p, model, quick)
+
+
+def _measure_all(
+    p: BallBeamParams, quick: bool, jobs: int, on_done: Callable[[str, str, Outcome], None]
+) -> None:
+    """Every experiment on both models, ``jobs`` processes at a time.
+
+    The measurements are independent and seeded, so the numbers do not depend on ``jobs`` or
+    on the order they finish in. Workers are spawned, not forked: a fresh interpreter holds no
+    OpenGL context or MuJoCo callback of this process.
+    """
+    steps = [(exp.id, m) for exp in reversed(EXPERIMENTS) for m in MODELS]  # the long ones first
+    if jobs == 1:
+        for exp_id, model in steps:
+            on_done(exp_id, model, _measure(p, exp_id, model, quick))
+        return
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        futures = {pool.submit(_measure, p, e, m, quick): (e, m) for e, m in steps}
+        try:
+            for future in as_completed(futures):
+                on_done(*futures[future], future.result())
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+
+
+def reproduce(
+    p: BallBeamParams, out: Path, quick: bool = False, jobs: int = 0
+) -> dict[str, dict[str, Outcome]]:
     """Run the study into ``out``: ``report.md``, ``figures/``, ``videos/``, ``data/``.
 
-    Every experiment runs on both models; each writes its figures, and those where motion
-    matters a video of the MuJoCo run. The study is built in a temporary folder beside
-    ``out`` and moved into place at the end, so an interrupted or failed study leaves no
-    half-written report; an earlier study in ``out`` is replaced, other content refused.
-    Rendering is checked first: without OpenGL it stops at once.
+    Every experiment runs on both models, ``jobs`` measurements at a time in worker
+    processes (0: one per core); each writes its figures, and those where motion matters a
+    video of the MuJoCo run. The study is built in a temporary folder beside ``out`` and
+    moved into place at the end, so an interrupted or failed study leaves no half-written
+    report; an earlier study in ``out`` is replaced, other content refused. Rendering is
+    checked first: without OpenGL it stops at once.
     """
     from bbmujoco.rendering.replay import Replayer, animate
 
@@ -109,16 +147,19 @@ def reproduce(p: BallBeamParams, out: Path, quick: bool = False) -> dict[str, di
         results: dict[str, dict[str, Outcome]] = {}
         figures: dict[str, list[Path]] = {}
         videos: dict[str, Path] = {}
-        steps = [(exp, m) for exp in EXPERIMENTS for m in MODELS]
-        total = len(steps) + len(EXPERIMENTS) + sum(1 for e in EXPERIMENTS if e.video)
+        total = len(EXPERIMENTS) * (len(MODELS) + 1) + sum(1 for e in EXPERIMENTS if e.video)
         done = 0
-        for exp, model in steps:
-            _progress(done, total, f"{exp.id} {model}")
-            outcome = exp.measure(p, model, quick)
+
+        def save(exp_id: str, model: str, outcome: Outcome) -> None:
+            nonlocal done
             for name, run in outcome.runs.items():
-                run.save(work / "data" / f"{exp.id}_{model}_{name}.npz")
-            results.setdefault(exp.id, {})[model] = outcome
+                run.save(work / "data" / f"{exp_id}_{model}_{name}.npz")
+            results.setdefault(exp_id, {})[model] = outcome
             done += 1
+            _progress(done, total, f"{exp_id} {model}")
+
+        _progress(done, total, "measuring")
+        _measure_all(p, quick, jobs or os.cpu_count() or 1, save)
         for exp in EXPERIMENTS:
             _progress(done, total, f"{exp.id} figures")
             figures[exp.id] = exp.figures(results[exp.id], work / "figures", exp.id)
