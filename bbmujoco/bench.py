@@ -16,11 +16,13 @@ import numpy as np
 from bbmujoco.analysis.covariance import monte_carlo
 from bbmujoco.analysis.design import design
 from bbmujoco.analysis.operating_point import trim
+from bbmujoco.errors import RenderUnavailable
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.batch import make_batch
-from bbmujoco.simulation.loop import Reference, simulate
+from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.mujoco_plant import MujocoPlant
+from bbmujoco.simulation.reference import Reference
 
 
 def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, float]:
@@ -116,7 +118,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
 
 def _render_fps(p: BallBeamParams, frames: int) -> float:
     """Frames per second of the offscreen renderer at 640x480 (NaN without OpenGL)."""
-    from bbmujoco.rendering.replay import RenderUnavailable, Replayer
+    from bbmujoco.rendering.replay import Replayer
 
     try:
         replayer = Replayer(p, width=640, height=480)

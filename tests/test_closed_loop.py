@@ -6,8 +6,10 @@ from published import PUBLISHED_K, PUBLISHED_KO
 
 from bbmujoco.analysis.design import design
 from bbmujoco.simulation.linear_plant import LinearPlant
-from bbmujoco.simulation.loop import HoldSchedule, Reference, simulate
+from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
+from bbmujoco.simulation.noise import HoldSchedule
+from bbmujoco.simulation.reference import Reference
 from bbmujoco.study.experiments import by_id
 from controllers import StateFeedback, design_dlqr
 

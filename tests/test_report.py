@@ -7,6 +7,7 @@ from published import PUBLISHED_U0
 
 from bbmujoco.cli import main
 from bbmujoco.study.experiments import EXPERIMENTS
+from bbmujoco.study.report import measure_all
 
 
 @pytest.mark.xdist_group("study")
@@ -76,6 +77,15 @@ def test_an_unescaped_bar_breaks_a_gfm_row():
     rows = _tables(broken)[0]
     assert [len(r) for r in rows] == [2, 2]  # GFM drops the excess cell...
     assert rows[1] == ["largest", "V"]  # ...and the row no longer says what it meant
+
+
+def test_measurements_in_worker_processes_equal_those_in_this_one(params):
+    """Spawned workers give the same numbers, bit for bit, in whatever order they finish."""
+    steps = [("E3", "ode"), ("E6", "mujoco"), ("E3", "mujoco"), ("E6", "ode")]
+    here, there = {}, {}
+    measure_all(params, steps, True, 1, lambda e, m, o: here.setdefault((e, m), o.values))
+    measure_all(params, steps, True, 2, lambda e, m, o: there.setdefault((e, m), o.values))
+    assert here == there and len(here) == 4
 
 
 def test_reproduce_refuses_a_file_as_folder(tmp_path, capsys):

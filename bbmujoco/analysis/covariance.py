@@ -23,7 +23,7 @@ from scipy.special import ndtri
 from bbmujoco.analysis.design import Design
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.batch import BatchPlant
-from bbmujoco.simulation.loop import HoldSchedule, noise_samples
+from bbmujoco.simulation.noise import HoldSchedule, noise_samples
 from bbmujoco.simulation.plant import steps_per
 from bbmujoco.simulation.sensors import CONTROL_PERIOD, NOISE_HOLD, motor_noise_intensity
 from controllers import lyapunov_covariance, sampled_covariance

@@ -97,16 +97,20 @@ def _measure(p: BallBeamParams, exp_id: str, model: str, quick: bool) -> Outcome
     return by_id(exp_id).measure(p, model, quick)
 
 
-def _measure_all(
-    p: BallBeamParams, quick: bool, jobs: int, on_done: Callable[[str, str, Outcome], None]
+def measure_all(
+    p: BallBeamParams,
+    steps: list[tuple[str, str]],
+    quick: bool,
+    jobs: int,
+    on_done: Callable[[str, str, Outcome], None],
 ) -> None:
-    """Every experiment on both models, ``jobs`` processes at a time.
+    """Measure each ``(experiment id, model)`` of ``steps``, ``jobs`` processes at a time.
 
-    The measurements are independent and seeded, so the numbers do not depend on ``jobs`` or
-    on the order they finish in. Workers are spawned, not forked: a fresh interpreter holds no
-    OpenGL context or MuJoCo callback of this process.
+    ``on_done(exp_id, model, outcome)`` is called in this process as each one finishes. The
+    measurements are independent and seeded, so the numbers depend neither on ``jobs`` nor
+    on the order they finish in. Workers are spawned, not forked: a fresh interpreter holds
+    no OpenGL context or MuJoCo callback of this process.
     """
-    steps = [(exp.id, m) for exp in reversed(EXPERIMENTS) for m in MODELS]  # the long ones first
     if jobs == 1:
         for exp_id, model in steps:
             on_done(exp_id, model, _measure(p, exp_id, model, quick))
@@ -159,7 +163,8 @@ def reproduce(
             _progress(done, total, f"{exp_id} {model}")
 
         _progress(done, total, "measuring")
-        _measure_all(p, quick, jobs or os.cpu_count() or 1, save)
+        steps = [(e.id, m) for e in reversed(EXPERIMENTS) for m in MODELS]  # long ones first
+        measure_all(p, steps, quick, jobs or os.cpu_count() or 1, save)
         for exp in EXPERIMENTS:
             _progress(done, total, f"{exp.id} figures")
             figures[exp.id] = exp.figures(results[exp.id], work / "figures", exp.id)
