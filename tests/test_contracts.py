@@ -37,6 +37,15 @@ def test_plant_contract(plants, name):
     plant.reset(x0, 0.7)
     assert plant.time == 0.0
     np.testing.assert_allclose(plant.state(), x0, atol=1e-9)
+    # the derivative is the rate the plant steps at: one step from x0 moves it by h f(x0)
+    f0 = plant.derivative(x0, 0.7)
+    plant.reset(x0, 0.7)
+    plant.advance(0.7, 1)
+    h = plant.timestep
+    # to first order: the rates move by h f' within the step (semi-implicit Euler: a full h)
+    slack = 1.5 * h * np.abs(f0).max()
+    np.testing.assert_allclose((plant.state() - x0) / h, f0, rtol=0.02, atol=slack)
+    plant.reset(x0, 0.7)
     n = 10
     plant.advance(0.7, n)
     assert plant.time == pytest.approx(n * plant.timestep)

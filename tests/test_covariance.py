@@ -95,7 +95,7 @@ def test_ctrl_c_keeps_the_finished_waves(params, designs):
             raise KeyboardInterrupt
 
     mc = monte_carlo(batch, d, 0.01, seed=1, runs=6, duration=2.0, settle=0.5, progress=interrupt)
-    assert mc.runs == 2  # interrupted in the second wave: the first one counts
+    assert mc.runs == 2 and mc.interrupted  # stopped in the second wave: the first one counts
 
 
 def test_covariance_cli_json():

@@ -13,6 +13,7 @@ SOURCES = [
     *ROOT.glob("tests/*.py"),
 ]
 PATH = re.compile(r"`((?:bbmujoco|controllers|mjcf|tests|scripts)/[\w/.]+)`")
+DOTTED = re.compile(r"`((?:bbmujoco|controllers)(?:\.\w+)+)`")
 LINK = re.compile(r"docs/([\w-]+\.md)(?:#([\w-]+))?")
 
 
@@ -53,6 +54,26 @@ def test_the_docs_index_lists_every_page():
     for page in (ROOT / "docs").glob("*.md"):
         if page.name != "README.md":
             assert f"({page.name})" in index or f"{page.name}" in index, page.name
+
+
+def test_every_module_the_docs_name_imports():
+    import importlib
+
+    named = 0
+    for page in [ROOT / "README.md", *ROOT.glob("docs/*.md"), ROOT / "mjcf" / "README.md"]:
+        for dotted in DOTTED.findall(page.read_text()):
+            parts = dotted.split(".")
+            for cut in range(len(parts), 0, -1):  # the longest importable prefix, then attributes
+                try:
+                    target = importlib.import_module(".".join(parts[:cut]))
+                    break
+                except ImportError:
+                    continue
+            for attribute in parts[cut:]:
+                assert hasattr(target, attribute), f"{page.name} names {dotted}"
+                target = getattr(target, attribute)
+            named += 1
+    assert named >= 3
 
 
 def test_every_path_the_docs_name_exists():

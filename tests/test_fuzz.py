@@ -6,15 +6,14 @@ on stderr and no output file.
 """
 
 import contextlib
-import io
 import json
 import math
 
 import pytest
+from cli_runner import run_in_process
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from bbmujoco.cli import main
 from bbmujoco.machine.params import RANGES, field_names
 
 FUZZ = settings(
@@ -23,10 +22,8 @@ FUZZ = settings(
 
 
 def _cli(*argv: object) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in argv])
-    return code, out.getvalue(), err.getvalue()
+    res = run_in_process(*argv)
+    return res.returncode, res.stdout, res.stderr
 
 
 def _one_line_refusal(code: int, err: str) -> None:

@@ -100,8 +100,7 @@ def test_reproduce_refuses_an_uncreatable_folder(tmp_path, capsys):
     (tmp_path / "f").write_text("x")
     assert main(["reproduce", "--out", str(tmp_path / "f" / "sub" / "study")]) == 2
     assert "cannot be created" in capsys.readouterr().err
-    with pytest.raises(NotADirectoryError):
-        list((tmp_path / "f").iterdir())
+    assert [p.name for p in tmp_path.iterdir()] == ["f"] and (tmp_path / "f").read_text() == "x"
 
 
 def test_reproduce_refuses_a_folder_that_is_not_a_study(tmp_path, capsys):

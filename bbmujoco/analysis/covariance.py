@@ -12,7 +12,6 @@ interval of every entry.
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -21,6 +20,7 @@ from numpy.typing import NDArray
 from scipy.special import ndtri
 
 from bbmujoco.analysis.design import Design
+from bbmujoco.errors import UserError
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.batch import BatchPlant
 from bbmujoco.simulation.noise import HoldSchedule, noise_samples
@@ -75,6 +75,8 @@ class MonteCarlo:
         Standard deviation of the commanded voltage, V.
     saturated_fraction : float
         Fraction of control instants at the voltage limit.
+    interrupted : bool
+        Ctrl-C stopped the runs; the statistics cover the waves that finished.
     """
 
     covariance: NDArray[np.float64]
@@ -85,6 +87,11 @@ class MonteCarlo:
     settle: float
     std_u: float
     saturated_fraction: float
+    interrupted: bool = False
+
+
+#: The most memory one wave's noise samples may take, bytes.
+MAX_NOISE_BYTES = 2e9
 
 
 def monte_carlo(
@@ -116,12 +123,20 @@ def monte_carlo(
     limit = saturation if saturation else math.inf
     schedule = HoldSchedule(n_sub, n_hold)
     K, u0, x0 = d.lqr.K, d.lin.u0, d.lin.x0
-    children = np.random.default_rng(seed).spawn(runs)
     n_noise = schedule.samples_for(n)
+    noise_bytes = 8.0 * batch.nsim * n_noise
+    if noise_bytes > MAX_NOISE_BYTES:
+        raise UserError(
+            f"a wave of {batch.nsim} runs of {duration:g} s would hold "
+            f"{noise_bytes / 1e9:.1f} GB of noise samples, more than {MAX_NOISE_BYTES / 1e9:g} GB: "
+            "step fewer runs together or shorten them"
+        )
+    children = np.random.default_rng(seed).spawn(runs)
     moments: list[NDArray[np.float64]] = []
     means: list[NDArray[np.float64]] = []
     u_stats = np.zeros(4)  # sum u, sum u^2, saturated count, count (finished waves)
     done = 0
+    interrupted = False
     try:
         while done < runs:
             wave = min(batch.nsim, runs - done)
@@ -151,9 +166,9 @@ def monte_carlo(
             u_stats += wave_u
             done += wave
     except KeyboardInterrupt:
-        sys.stderr.write(f"\ninterrupted: statistics over the {len(moments)} finished runs\n")
         if not moments:
             raise
+        interrupted = True
     # each run's second moment about x0 less the outer product of the pooled mean offset:
     # the covariance about the mean (the nonlinear loop's small bias removed), and the runs'
     # spread for the interval
@@ -175,4 +190,5 @@ def monte_carlo(
         settle=settle,
         std_u=math.sqrt(max(u_sq / counted - u_mean**2, 0.0)),
         saturated_fraction=saturated / counted,
+        interrupted=interrupted,
     )

@@ -224,10 +224,15 @@ def plant(args: argparse.Namespace, p: BallBeamParams, lin: Linearization | None
 
 
 def check_video(p: BallBeamParams, args: argparse.Namespace) -> None:
-    """Refuse bad ``--fps``, ``--size`` or ``--camera`` before any work (no OpenGL needed)."""
-    from bbmujoco.rendering.replay import check_video_options
+    """Refuse bad ``--fps``, ``--size`` or ``--camera``, or a machine without OpenGL, at once.
+
+    Before any simulation: a long run is not lost to a renderer that cannot start.
+    """
+    from bbmujoco.rendering.replay import Replayer, check_video_options
 
     check_video_options(p, args.fps, args.size, args.camera)
+    with Replayer(p, 64, 64):
+        pass
 
 
 def render(run: Run, out: Path, p: BallBeamParams, args: argparse.Namespace) -> int:

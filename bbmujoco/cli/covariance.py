@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
@@ -73,6 +74,8 @@ def run(args: argparse.Namespace) -> int:
         saturation=p.rated_voltage,
         progress=lambda f: progress_bar(f, f"{args.model} Monte Carlo"),
     )
+    if mc.interrupted:
+        print(f"\ninterrupted: statistics over the {mc.runs} finished runs", file=sys.stderr)
     doc = {
         "model": args.model,
         "noise": args.noise,

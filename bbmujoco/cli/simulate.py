@@ -86,12 +86,14 @@ def run(args: argparse.Namespace) -> int:
             reference.check(p.beam_length)
     except InvalidReference as exc:
         raise UserError(f"--ref: {exc}") from None
-    if args.controller != "open" and not 0 < args.r_lin < p.beam_length:
+    if (args.controller != "open" or args.model == "linear") and not 0 < args.r_lin < p.beam_length:
         raise UserError(f"--r-lin must be in (0, {p.beam_length}) m, got {args.r_lin}")
     saturation = args.saturation
     if saturation is None:
         saturation = 0.0 if args.controller == "open" else p.rated_voltage
     if args.video is not None:
+        if args.video.resolve() == args.out.resolve():
+            raise UserError(f"--video and --out name the same file {str(args.out)!r}")
         a.check_video(p, args)
     # a closed loop's design linearizes the same model at the same point --model linear needs
     d = a.design_at(args, p, args.r_lin) if args.controller != "open" else None

@@ -193,10 +193,26 @@ def _interp(run: Run, times: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.stack([np.interp(times, run.t, run.x[:, j]) for j in range(4)], axis=-1)
 
 
+#: The most frames one video may have (about 9 hours at 30 fps).
+MAX_FRAMES = 1_000_000
+
+
 def frame_times(run: Run, fps: float) -> NDArray[np.float64]:
-    """Frame times of a video of ``run`` at ``fps``: duration x fps frames."""
+    """Frame times of a video of ``run`` at ``fps``: duration x fps frames.
+
+    Raises
+    ------
+    UserError
+        If the video would have more than :data:`MAX_FRAMES` frames.
+    """
     duration = float(run.t[-1] - run.t[0])
-    return run.t[0] + np.arange(max(int(round(duration * fps)), 1)) / fps
+    frames = max(round(duration * fps), 1)
+    if frames > MAX_FRAMES:
+        raise UserError(
+            f"a video of the {duration:g} s run at {fps:g} fps would have {frames} frames, "
+            f"more than {MAX_FRAMES}: replay a shorter run or at a lower frame rate"
+        )
+    return run.t[0] + np.arange(frames) / fps
 
 
 def animate(

@@ -90,7 +90,7 @@ class Run:
             raise RunFileError(f"run file {name}: t_ball_off must be one number")
         try:
             meta = json.loads(str(data.pop("meta"))) if "meta" in data else {}
-        except json.JSONDecodeError:
+        except (json.JSONDecodeError, RecursionError):  # nested too deep for the parser
             raise RunFileError(f"run file {name}: meta is not JSON") from None
         if not isinstance(meta, dict):
             raise RunFileError(f"run file {name}: meta must be a JSON object")

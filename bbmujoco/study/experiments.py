@@ -66,7 +66,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ),
         quantities=(
             Quantity("no_load_rpm_published", "no-load speed, rpm", "11800 (datasheet 11500)"),
-            Quantity("tau_ms_published", "time constant, seed JM (JM / kb), ms", "—"),
+            Quantity("tau_ms_published", "time constant, the report's JM (JM / kb), ms", "—"),
             Quantity("tau_ms_physical", "time constant, physical JM (JM / kb), ms", "—"),
             Quantity(
                 "tau_ms_rotor",

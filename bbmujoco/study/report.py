@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import BrokenExecutor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from bbmujoco.errors import OutputPathError
+from bbmujoco.errors import ComputationFailed, OutputPathError
 from bbmujoco.files import atomic_folder, probe_folder
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.progress import progress_bar
@@ -59,7 +60,7 @@ def _progress(done: int, total: int, label: str) -> None:
 #: What a study folder holds; only such a folder (or an empty one) is replaced.
 STUDY_LAYOUT = {"report.md", "data", "figures", "videos"}
 
-#: Video settings of the full study and of ``--quick``: (fps, (width, height)).
+#: Video settings of the full study and of a quick one: (fps, (width, height)).
 VIDEO = {False: (30.0, (1280, 720)), True: (15.0, (640, 360))}
 
 
@@ -92,6 +93,11 @@ def _check_output(out: Path) -> Path:
     return parent
 
 
+def _ignore_ctrl_c() -> None:
+    """In a worker: leave Ctrl-C to the main process, which stops the pool."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _measure(p: BallBeamParams, exp_id: str, model: str, quick: bool) -> Outcome:
     """One experiment on one model (in a worker process: looked up by id, not pickled)."""
     return by_id(exp_id).measure(p, model, quick)
@@ -116,15 +122,16 @@ def measure_all(
             on_done(exp_id, model, _measure(p, exp_id, model, quick))
         return
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with ProcessPoolExecutor(jobs, mp_context=context, initializer=_ignore_ctrl_c) as pool:
         futures = {pool.submit(_measure, p, e, m, quick): (e, m) for e, m in steps}
         try:
             for future in as_completed(futures):
                 on_done(*futures[future], future.result())
-        except BaseException:
+        except BrokenExecutor as exc:
+            raise ComputationFailed(f"a worker process of the study died: {exc}") from None
+        finally:
             for future in futures:
                 future.cancel()
-            raise
 
 
 def reproduce(
