@@ -121,30 +121,33 @@ def simulate(
     x_hat: list[NDArray[np.float64]] = []
     r_history: list[float] = []  # true r at each control instant, for the ultrasonic's delay
     u_prev = 0.0
+    # the methods called every period, looked up once
+    read_state, read_sensors, advance = plant.state, sensor.read, plant.advance
+    command, estimate_of, period_chunks = controller.command, controller.estimate, schedule.period
     for k in range(n):
-        state = plant.state() if k else x0  # the plant is set up after the first command
+        state = read_state() if k else x0  # the plant is set up after the first command
         x.append(state)
         theta, _, r, _ = state.tolist()
         r_history.append(r)
-        theta_reading, r_reading = sensor.read(k, theta, r_history)
+        theta_reading, r_reading = read_sensors(k, theta, r_history)
         y.append((theta_reading, math.nan if r_reading is None else r_reading))
         if k == 0:
             # what a rig knows at start: its first readings, and that it starts at rest
             controller.reset(np.array([theta_reading, 0.0, r_reading, 0.0]))
         observation = Observation(state, theta_reading, r_reading)
-        u_prev = min(max(controller.command(observation, r_ref_list[k], u_prev), -limit), limit)
+        u_prev = min(max(command(observation, r_ref_list[k], u_prev), -limit), limit)
         u.append(u_prev)
         if k == 0:
             # start at x0 (MuJoCo: in the contact equilibrium under the first voltage)
             plant.reset(x0, u_prev)
-        estimate = controller.estimate()
+        estimate = estimate_of()
         if estimate is not None:
             x_hat.append(estimate)
         if k == n - 1:
             break
-        first, chunks = schedule.period(k)  # without noise: one chunk, samples all zero
+        first, chunks = period_chunks(k)  # without noise: one chunk, samples all zero
         for offset, steps in chunks:
-            plant.advance(u_prev + noise_list[first + offset], steps)
+            advance(u_prev + noise_list[first + offset], steps)
     x_log = np.array(x)
     off = np.flatnonzero(~on_beam(plant.params, x_log[:, 2]))
     w_log = w[schedule.held(n)]  # the sample held at each control instant
