@@ -23,9 +23,9 @@ from bbmujoco.analysis.design import Design
 from bbmujoco.errors import UserError
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.batch import BatchPlant
-from bbmujoco.simulation.noise import HoldSchedule, noise_samples
+from bbmujoco.simulation.noise import NOISE_HOLD, HoldSchedule, motor_noise_intensity, noise_samples
 from bbmujoco.simulation.plant import steps_per
-from bbmujoco.simulation.sensors import CONTROL_PERIOD, NOISE_HOLD, motor_noise_intensity
+from bbmujoco.simulation.sensors import CONTROL_PERIOD
 from controllers import lyapunov_covariance, sampled_covariance
 
 Z_95 = float(ndtri(0.975))  # two-sided 95 % normal quantile
@@ -46,7 +46,7 @@ def predict(
     """Lyapunov covariances of the design's loop for motor noise ``noise`` (fraction of 4 V).
 
     ``sampled`` is the covariance at the control instants of the ``period`` zero-order-hold
-    loop with the noise held :data:`~bbmujoco.simulation.sensors.NOISE_HOLD` s, which is what
+    loop with the noise held :data:`~bbmujoco.simulation.noise.NOISE_HOLD` s, which is what
     the Monte Carlo samples.
     """
     Sw = motor_noise_intensity(p, noise)

@@ -14,8 +14,9 @@ import numpy as np
 
 from bbmujoco.analysis.operating_point import Linearization, linearize
 from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.simulation.noise import DESIGN_NOISE, motor_noise_intensity
 from bbmujoco.simulation.plant import Plant
-from bbmujoco.simulation.sensors import DESIGN_NOISE, SensorConfig, motor_noise_intensity
+from bbmujoco.simulation.sensors import SensorConfig
 from controllers import (
     C_MEASURED,
     FixedGainKalman,

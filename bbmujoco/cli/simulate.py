@@ -11,8 +11,8 @@ from bbmujoco.cli import arguments as a
 from bbmujoco.errors import InvalidReference, UserError
 from bbmujoco.machine.params import load_params
 from bbmujoco.simulation.loop import SAMPLE_PERIOD, constant, simulate
+from bbmujoco.simulation.noise import NOISE_HOLD
 from bbmujoco.simulation.reference import Reference
-from bbmujoco.simulation.sensors import NOISE_HOLD
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -2,7 +2,7 @@
 
 Once per control period the loop reads the plant, produces the sensor readings, asks the
 controller for a voltage, saturates it and holds it; the motor noise (a new sample every
-:data:`~bbmujoco.simulation.sensors.NOISE_HOLD` s) is added on top, so the plant is
+:data:`~bbmujoco.simulation.noise.NOISE_HOLD` s) is added on top, so the plant is
 advanced in chunks split at the noise boundaries. Sampling, hold, saturation, noise and
 sensors live here, not in the plant or the controller; what the plant reports about itself
 (:meth:`~bbmujoco.simulation.plant.Plant.diagnostics`) and the controller's estimate
@@ -17,16 +17,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco.machine.analytic import on_beam
-from bbmujoco.simulation.noise import HoldSchedule, noise_samples
+from bbmujoco.simulation.noise import NOISE_HOLD, HoldSchedule, noise_samples
 from bbmujoco.simulation.plant import Plant, steps_per
 from bbmujoco.simulation.reference import Reference
 from bbmujoco.simulation.run import Run
-from bbmujoco.simulation.sensors import (
-    CONTROL_PERIOD,
-    NOISE_HOLD,
-    SensorConfig,
-    SensorModel,
-)
+from bbmujoco.simulation.sensors import CONTROL_PERIOD, SensorConfig, SensorModel
 from controllers import Controller, Observation
 
 SAMPLE_PERIOD = CONTROL_PERIOD  # s: runs are sampled at every control period (100 Hz)

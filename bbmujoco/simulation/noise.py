@@ -1,4 +1,8 @@
-"""The motor noise: Gaussian samples held over a fixed time, and where they change in a period."""
+"""The motor noise: Gaussian samples held over a fixed time, and where they change in a period.
+
+Band-limited white noise added to the voltage: a new Gaussian sample every
+:data:`NOISE_HOLD` s with variance Sw / hold, Sw = (fraction * rated voltage)^2 V^2 s.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +12,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bbmujoco.machine.params import BallBeamParams
-from bbmujoco.simulation.sensors import NOISE_HOLD, motor_noise_intensity
+
+#: Motor-noise samples are held this long, s (the report's Sw_time).
+NOISE_HOLD = 0.006
+#: The observer is designed for the report's 1 % motor noise.
+DESIGN_NOISE = 0.01
+
+
+def motor_noise_intensity(p: BallBeamParams, fraction: float) -> float:
+    """Sw = (fraction * rated voltage)^2, V^2 s."""
+    return (fraction * p.rated_voltage) ** 2
 
 
 class HoldSchedule:

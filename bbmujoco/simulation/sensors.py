@@ -1,12 +1,12 @@
-"""Sensor and motor-noise models of the rig (docs/machine.md#sensors), all seeded.
+"""Sensor models of the rig (docs/machine.md#sensors), all seeded.
+
+The motor noise is in :mod:`bbmujoco.simulation.noise`.
 
 * Encoder on the gear: quantized to ``encoder_quantum`` (round to the nearest count, so the
   error is uniform over one count), read every control period.
 * Ultrasonic ball sensor: every ``ultrasonic_period`` it delivers the ball position of
   ``ultrasonic_delay`` earlier (its response time), plus a uniform error of total width
   ``ultrasonic_error`` (the report: 1 % of the beam), quantized to its resolution.
-* Motor noise: band-limited white noise added to the voltage, a new Gaussian sample every
-  ``hold`` seconds with variance Sw / hold, Sw = (fraction * rated voltage)^2 V^2 s.
 
 The white-noise intensities a continuous observer is designed for are the per-sample
 variances times the sampling period: Sv = diag(q^2/12 * T_enc, width^2/12 * T_us).
@@ -86,17 +86,6 @@ class SensorConfig:
                 self.ultrasonic_variance(p) * self.ultrasonic_period,
             ]
         )
-
-
-#: Motor-noise samples are held this long, s (the report's Sw_time).
-NOISE_HOLD = 0.006
-#: The observer is designed for the report's 1 % motor noise.
-DESIGN_NOISE = 0.01
-
-
-def motor_noise_intensity(p: BallBeamParams, fraction: float) -> float:
-    """Sw = (fraction * rated voltage)^2, V^2 s."""
-    return (fraction * p.rated_voltage) ** 2
 
 
 class SensorModel:
