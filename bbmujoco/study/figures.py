@@ -6,7 +6,9 @@ the paths it wrote; :mod:`bbmujoco.study.experiments` names the builder of each 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from bbmujoco.rendering.plots import bar_figure, curve_figure, state_figure
 from bbmujoco.study.definitions import STATE_NAMES, Outcome, Quantity
@@ -18,10 +20,15 @@ from bbmujoco.study.published import (
 )
 
 Outcomes = dict[str, Outcome]
+#: A figure builder: both models' outcomes, the figure folder and the experiment id in; the
+#: PNG files it wrote out.
+FigureBuilder = Callable[[Outcomes, Path, str], list[Path]]
 LABEL = {"ode": "analytic", "mujoco": "MuJoCo"}
 
 
-def compare_models(run_name: str, title: str, with_linear: str | None = None, **kw):
+def compare_models(
+    run_name: str, title: str, with_linear: str | None = None, **kw: Any
+) -> FigureBuilder:
     """A builder overlaying run ``run_name`` of both models (and a linear run of MuJoCo's)."""
 
     def build(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
@@ -33,7 +40,7 @@ def compare_models(run_name: str, title: str, with_linear: str | None = None, **
     return build
 
 
-def sweep(title: str):
+def sweep(title: str) -> FigureBuilder:
     """A builder of a rho sweep on MuJoCo (one line per rho)."""
 
     def build(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
@@ -75,7 +82,7 @@ def trim_curve(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
     return [curve_figure(r, curves, "r (m)", "trim voltage u0 (V)", f"{exp_id}: trim", out)]
 
 
-def linearization(quantities: tuple[Quantity, ...]):
+def linearization(quantities: tuple[Quantity, ...]) -> FigureBuilder:
     """A builder of E6's bars: the entries of A, B and the eigenvalues beside the report's.
 
     ``quantities`` are the experiment's (the published values are numbers); A33, zero in

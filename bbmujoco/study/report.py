@@ -20,7 +20,7 @@ from bbmujoco.study.experiments import EXPERIMENTS, by_id
 MODELS = ("ode", "mujoco")
 
 
-def _fmt(value: float) -> str:
+def _fmt(value: float | None) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "—"
     if 1e3 <= abs(value) < 1e7:
