@@ -92,21 +92,27 @@ def test_imports_point_down_only():
     assert wrong == []
 
 
-def test_no_import_cycles():
-    names = sorted(GRAPH)
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import cycles of ``graph``: its strongly connected components of two or more."""
+    names = sorted(graph)
     index = {n: i for i, n in enumerate(names)}
-    rows = [index[a] for a in names for b in GRAPH[a]]
-    cols = [index[b] for a in names for b in GRAPH[a]]
-    graph = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(names), len(names)))
-    count, labels = connected_components(graph, directed=True, connection="strong")
-    cycles = [[n for n in names if labels[index[n]] == c] for c in range(count)]
-    assert [c for c in cycles if len(c) > 1] == []
+    rows = [index[a] for a in names for b in graph[a]]
+    cols = [index[b] for a in names for b in graph[a]]
+    matrix = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(names), len(names)))
+    count, labels = connected_components(matrix, directed=True, connection="strong")
+    groups = [[n for n in names if labels[index[n]] == c] for c in range(count)]
+    return [g for g in groups if len(g) > 1]
+
+
+def test_no_import_cycles():
+    assert _cycles(GRAPH) == []
 
 
 def test_a_cycle_would_be_found():
-    """The check above sees a cycle when there is one (two modules importing each other)."""
-    graph = csr_matrix(np.array([[0, 1], [1, 0]]))
-    assert connected_components(graph, directed=True, connection="strong")[0] == 1
+    """The check above sees a cycle through three modules, and no cycle in a chain."""
+    ring = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert _cycles(ring) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": set()}) == []
 
 
 def test_controllers_import_neither_mujoco_nor_bbmujoco():

@@ -203,6 +203,15 @@ def check_on_beam(p: BallBeamParams, r: float, flag: str) -> None:
         raise UserError(f"{flag} must be in [0, {p.beam_length}] m (on the beam), got {r}")
 
 
+def check_noise(noise: float, *, allow_zero: bool) -> None:
+    """Refuse a ``--noise`` fraction outside [0, 1], or (0, 1] where the runs need noise."""
+    low, interval = (0.0, "[0") if allow_zero else (math.ulp(0.0), "(0")
+    if not low <= noise <= MAX_NOISE:
+        raise UserError(
+            f"--noise must be in {interval}, {MAX_NOISE:g}] (0.01 is the report's 1 %), got {noise}"
+        )
+
+
 def nonlinear_plant(args: argparse.Namespace, p: BallBeamParams, model: str) -> Plant:
     """The nonlinear plant ``model`` with the flags' timestep, motor and kinematics."""
     return make_plant(
@@ -228,11 +237,10 @@ def check_video(p: BallBeamParams, args: argparse.Namespace) -> None:
 
     Before any simulation: a long run is not lost to a renderer that cannot start.
     """
-    from bbmujoco.rendering.replay import Replayer, check_video_options
+    from bbmujoco.rendering.replay import check_opengl, check_video_options
 
     check_video_options(p, args.fps, args.size, args.camera)
-    with Replayer(p, 64, 64):
-        pass
+    check_opengl(p)
 
 
 def render(run: Run, out: Path, p: BallBeamParams, args: argparse.Namespace) -> int:

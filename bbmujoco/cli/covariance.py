@@ -48,10 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from bbmujoco.simulation.batch import make_batch
 
     p = load_params(args.params)
-    if not 0 < args.noise <= a.MAX_NOISE:
-        raise UserError(
-            f"--noise must be in (0, {a.MAX_NOISE:g}] (0.01 is the report's 1 %), got {args.noise}"
-        )
+    a.check_noise(args.noise, allow_zero=False)
     if args.settle < 0:
         raise UserError(f"--settle must be >= 0 s, got {args.settle}")
     if not args.duration > args.settle:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 
 import numpy as np
@@ -74,10 +75,7 @@ def run(args: argparse.Namespace) -> int:
     p = load_params(args.params)
     a.check_on_beam(p, args.r0, "--r0")
     _check_dt(args.dt, args.noise)
-    if not 0 <= args.noise <= a.MAX_NOISE:
-        raise UserError(
-            f"--noise must be in [0, {a.MAX_NOISE:g}] (0.01 is the report's 1 %), got {args.noise}"
-        )
+    a.check_noise(args.noise, allow_zero=True)
     if args.saturation is not None and args.saturation < 0:
         raise UserError(f"--saturation must be >= 0 V (0: none), got {args.saturation}")
     try:
@@ -132,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         reference={"times": list(reference.times), "values": list(reference.values)},
         r0=args.r0,
         duration=args.duration,
-        params=vars(p),
+        params=dataclasses.asdict(p),
     )
     result.save(args.out)
     if args.video is not None:

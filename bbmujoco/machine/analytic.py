@@ -26,9 +26,11 @@ from bbmujoco.machine import kinematics as kin
 from bbmujoco.machine.params import BallBeamParams
 
 
-def on_beam(p: BallBeamParams, r: ArrayLike) -> NDArray[np.bool_]:
-    """True where the ball is on the beam, 0 <= r <= L (the report's test, inclusive)."""
-    r = np.asarray(r, dtype=float)
+def on_beam(p: BallBeamParams, r: float | NDArray[np.float64]) -> bool | NDArray[np.bool_]:
+    """True where the ball is on the beam, 0 <= r <= L (the report's test, inclusive).
+
+    A float gives a bool, an array a boolean array (so it counts as 1 or 0 in arithmetic).
+    """
     return (r >= 0.0) & (r <= p.beam_length)
 
 
@@ -50,7 +52,7 @@ def rates(
     lk = kin.linkage(p, th, kinematics, ops)
     M, J, R = p.ball_mass, p.ball_inertia, p.ball_radius
     L, d = p.beam_length, p.gear_length
-    on = (r >= 0.0) & (r <= L)  # a bool or a boolean array: 1 on the beam, 0 off it
+    on = on_beam(p, r)  # 1 on the beam, 0 off it
     r_load = on * r
     beam_inertia = J + p.beam_inertia + M * r_load**2 + p.lever_mass * L**2
     j_theta = (

@@ -7,6 +7,7 @@ whose keys are the field names (``[params]`` table or top level).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, fields
@@ -88,33 +89,33 @@ class BallBeamParams:
         validate(self)
 
     # --- derived constants -------------------------------------------------------------
-    @property
+    @functools.cached_property  # derived once: the analytic model reads them every step
     def motor_inertia(self) -> float:
         """Motor and gearbox inertia JM reflected to the gear, kg m^2."""
         exponent = 1 if self.motor_inertia_model == "published" else 2
         return self.gearbox_inertia + self.rotor_inertia * self.gear_ratio**exponent
 
-    @property
+    @functools.cached_property
     def km(self) -> float:
         """Torque constant at the gear, km = k_M0 G, N m/A (before efficiency)."""
         return self.motor_torque_constant * self.gear_ratio
 
-    @property
+    @functools.cached_property
     def ke(self) -> float:
         """Back-emf constant at the gear, V s/rad."""
         return self.gear_ratio / self.motor_speed_constant * 60.0 / (2.0 * math.pi)
 
-    @property
+    @functools.cached_property
     def kv(self) -> float:
         """Voltage-to-torque gain at the gear, kv = eta km / RM, N m/V."""
         return self.gearbox_efficiency * self.km / self.winding_resistance
 
-    @property
+    @functools.cached_property
     def kb(self) -> float:
         """Back-emf damping at the gear, kb = kv ke, N m s/rad."""
         return self.kv * self.ke
 
-    @property
+    @functools.cached_property
     def gear_hinge(self) -> tuple[float, float]:
         """Gear hinge position (x, z) in the world, m: (L - d, -A)."""
         return (self.beam_length - self.gear_length, -self.lever_length)

@@ -57,6 +57,12 @@ def check_video_options(p: BallBeamParams, fps: float, size: tuple[int, int], ca
     _check_scene(load_model(p, scene=True, motor="native"), *size, camera)
 
 
+def check_opengl(p: BallBeamParams) -> None:
+    """Open and close a tiny renderer: raise :class:`RenderUnavailable` now, not after work."""
+    with Replayer(p, 64, 64):
+        pass
+
+
 class Replayer:
     """Renders frames of the machine in ``mjcf/scene.xml`` at given states.
 

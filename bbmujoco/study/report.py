@@ -146,11 +146,10 @@ def reproduce(
     report; an earlier study in ``out`` is replaced, other content refused. Rendering is
     checked first: without OpenGL it stops at once.
     """
-    from bbmujoco.rendering.replay import Replayer, animate
+    from bbmujoco.rendering.replay import animate, check_opengl
 
     _check_output(out)
-    with Replayer(p, 64, 64):
-        pass  # fail early, before minutes of simulation, if there is no usable OpenGL
+    check_opengl(p)  # fail early, before minutes of simulation, if there is no usable OpenGL
     fps, size = VIDEO[quick]
     with atomic_folder(out) as work:
         for sub in ("data", "figures", "videos"):
