@@ -100,6 +100,7 @@ def test_python_dash_m_and_ball_off_message(tmp_path):
         (["--duration", "-1"], "--duration: must be in [0.01, 86400] s"),
         (["--dt", "0.003"], "divide 0.01 s (10 ms)"),
         (["--dt", "1e-300"], "--dt must be at least 1e-05 s"),
+        (["--dt", "1e-311"], "--dt must be at least 1e-05 s"),  # a subnormal: grid / dt is inf
         (["--model", "foo"], "invalid choice: 'foo'"),
         (["--params", "PARAMS_NEG"], "parameter ball_mass must be in [0.0001, 100], got -0.1"),
         (["--params", "PARAMS_UNKNOWN"], "unknown parameter 'beam_colour'"),

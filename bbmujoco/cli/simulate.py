@@ -61,8 +61,8 @@ def _check_dt(dt: float, noise: float) -> None:
     """The physics step must divide the control period, and the noise hold when there is noise."""
     periods = [SAMPLE_PERIOD, NOISE_HOLD] if noise > 0 else [SAMPLE_PERIOD]
     grid = math.gcd(*(round(1e6 * t) for t in periods)) / 1e6  # s
-    n = round(grid / dt)
-    if not (a.MIN_DT <= dt <= grid and math.isclose(n * dt, grid, rel_tol=1e-9)):
+    # below MIN_DT (a subnormal, say) grid / dt may not even be a finite number of steps
+    if not (a.MIN_DT <= dt <= grid and math.isclose(round(grid / dt) * dt, grid, rel_tol=1e-9)):
         control, hold = f"{1e3 * SAMPLE_PERIOD:g} ms", f"{1e3 * NOISE_HOLD:g} ms"
         what = f"the {control} control period and the {hold} noise hold" if noise > 0 else control
         raise UserError(
