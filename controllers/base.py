@@ -27,6 +27,9 @@ period:
 3. Right after each ``command``, the loop calls ``estimate()`` to log the controller's
    current state estimate (absolute, SI units), or ``None`` for a controller that keeps
    none. It runs once a period, so it must be cheap; the default returns ``None``.
+4. After the run, the loop calls ``diagnostics()`` once and puts what it returns (a dict
+   of JSON-ready numbers, e.g. a solver's statistics) into the run's meta; the default
+   returns an empty dict.
 
 ``command`` runs once per control period too, so an implementation should do its
 per-period work in Python floats or a few preallocated numpy operations.
@@ -136,3 +139,16 @@ class Controller(ABC):
             may keep, or ``None``.
         """
         return None
+
+    def diagnostics(self) -> dict[str, float]:
+        """Return what the controller reports about the run just made (JSON-ready numbers).
+
+        Called once after a run; the loop puts it into the run's meta. This default
+        returns an empty dict; a controller with a solver may report its statistics (an
+        MPC: the share of solves that hit the iteration limit).
+
+        Returns
+        -------
+        dict of str to float
+        """
+        return {}

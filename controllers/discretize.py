@@ -9,6 +9,9 @@ exponential", IEEE TAC 23(3), 1978), never by Euler or series approximations:
   process-noise covariance of sampled white noise and the time average of a covariance;
 * :func:`sampled_cost`: the weights ``(Qd, Nd, Rd)`` of a continuous quadratic cost
   accumulated over one period with the input held.
+
+Each also takes a stack of models (leading axes before the matrix axes), sampled in one
+batched exponential: a time-varying design samples a model per period.
 """
 
 import numpy as np
@@ -25,26 +28,26 @@ def zoh(
 
     Parameters
     ----------
-    A : ndarray, shape (n, n)
-        State matrix, 1/s.
-    B : ndarray, shape (n, m)
+    A : ndarray, shape (..., n, n)
+        State matrix (or a stack of them), 1/s.
+    B : ndarray, shape (..., n, m)
         Input matrix, state units per second per input unit.
     dt : float
         Hold period, s (> 0).
 
     Returns
     -------
-    Ad, Bd : ndarray, shapes (n, n) and (n, m)
+    Ad, Bd : ndarray, shapes (..., n, n) and (..., n, m)
         ``x[k+1] = Ad x[k] + Bd u[k]`` exactly, with ``Ad = e^{A dt}`` and
         ``Bd = integral_0^dt e^{A s} ds B``.
     """
     dt = positive_scalar(dt, "dt")
-    n, m = B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n] = A
-    M[:n, n:] = B
+    *stack, n, m = B.shape
+    M = np.zeros((*stack, n + m, n + m))
+    M[..., :n, :n] = A
+    M[..., :n, n:] = B
     E = expm(M * dt)
-    return E[:n, :n], E[:n, n:]
+    return E[..., :n, :n], E[..., :n, n:]
 
 
 def gramian_integral(
@@ -57,9 +60,9 @@ def gramian_integral(
 
     Parameters
     ----------
-    F : ndarray, shape (n, n)
-        System matrix, 1/s.
-    W : ndarray, shape (n, n)
+    F : ndarray, shape (..., n, n)
+        System matrix (or a stack of them), 1/s.
+    W : ndarray, shape (n, n) or (..., n, n)
         Symmetric integrand weight (for white noise ``G w`` of intensity ``S``: ``G S G^T``,
         in state units squared per second).
     dt : float
@@ -67,18 +70,18 @@ def gramian_integral(
 
     Returns
     -------
-    ndarray, shape (n, n)
+    ndarray, shape (..., n, n)
         The symmetric integral (units of ``W`` times seconds).
     """
     dt = positive_scalar(dt, "dt")
-    n = F.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -F
-    M[:n, n:] = W
-    M[n:, n:] = F.T
+    *stack, n, _ = F.shape
+    M = np.zeros((*stack, 2 * n, 2 * n))
+    M[..., :n, :n] = -F
+    M[..., :n, n:] = W
+    M[..., n:, n:] = np.swapaxes(F, -1, -2)
     E = expm(M * dt)
-    out = E[n:, n:].T @ E[:n, n:]
-    return 0.5 * (out + out.T)
+    out = np.swapaxes(E[..., n:, n:], -1, -2) @ E[..., :n, n:]
+    return 0.5 * (out + np.swapaxes(out, -1, -2))
 
 
 def sampled_cost(
@@ -100,9 +103,9 @@ def sampled_cost(
 
     Parameters
     ----------
-    A : ndarray, shape (n, n)
-        State matrix, 1/s.
-    B : ndarray, shape (n, m)
+    A : ndarray, shape (..., n, n)
+        State matrix (or a stack of them), 1/s.
+    B : ndarray, shape (..., n, m)
         Input matrix.
     Q : ndarray, shape (n, n)
         State weight of the continuous cost.
@@ -113,12 +116,12 @@ def sampled_cost(
 
     Returns
     -------
-    Qd, Nd, Rd : ndarray, shapes (n, n), (n, m), (m, m)
+    Qd, Nd, Rd : ndarray, shapes (..., n, n), (..., n, m), (..., m, m)
         Per-period weights (the continuous weights times seconds).
     """
-    n, m = B.shape
-    F = np.zeros((n + m, n + m))
-    F[:n, :n] = A
-    F[:n, n:] = B
-    W = gramian_integral(F.T, block_diag(Q, R), dt)
-    return W[:n, :n], W[:n, n:], W[n:, n:]
+    *stack, n, m = B.shape
+    F = np.zeros((*stack, n + m, n + m))
+    F[..., :n, :n] = A
+    F[..., :n, n:] = B
+    W = gramian_integral(np.swapaxes(F, -1, -2), block_diag(Q, R), dt)
+    return W[..., :n, :n], W[..., :n, n:], W[..., n:, n:]

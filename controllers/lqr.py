@@ -17,6 +17,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from controllers.discretize import sampled_cost, zoh
 from controllers.validation import (
+    I_R,
+    N_STATES,
     checked_solve,
     input_vector,
     positive_scalar,
@@ -149,9 +151,55 @@ def design_dlqr(A: ArrayLike, B: ArrayLike, q: Sequence[float], rho: float, dt: 
         On bad input, if the sampled pair ``(Ad, Bd)`` is not controllable, or if the
         Riccati solver fails or returns a non-stabilizing gain.
     """
-    A_, B_ = state_matrix(A), input_vector(B)[:, None]
     Q, R = lqr_weights(q, rho)
-    dt = positive_scalar(dt, "dt")
+    return _sampled_lqr(state_matrix(A), input_vector(B)[:, None], Q, R, positive_scalar(dt, "dt"))
+
+
+def design_dlqr_integral(
+    A: ArrayLike, B: ArrayLike, q: Sequence[float], q_integral: float, rho: float, dt: float
+) -> LqrDesign:
+    """Design the sampled-data LQR with integral action on the ball position.
+
+    The model is augmented with ``z' = r - r_ref`` (m s) and the cost with
+    ``q_integral z^2``; otherwise as :func:`design_dlqr`. The law is
+    ``u = -K[:4] x - K[4] z``.
+
+    Parameters
+    ----------
+    A, B, q, rho, dt
+        As for :func:`design_dlqr`.
+    q_integral : float
+        Weight on the integral of the ball error, 1/(m^2 s^2) (> 0).
+
+    Returns
+    -------
+    LqrDesign
+        ``K`` of shape (5,) (the last entry in V/(m s)), ``P`` (5, 5), the eigenvalues of the
+        augmented closed loop and ``dt``.
+
+    Raises
+    ------
+    DesignError
+        As :func:`design_dlqr`, or if ``q_integral`` is not finite and > 0.
+    """
+    A_, B_ = state_matrix(A), input_vector(B)
+    Q, R = lqr_weights(q, rho)
+    A_aug = np.zeros((N_STATES + 1, N_STATES + 1))
+    A_aug[:N_STATES, :N_STATES] = A_
+    A_aug[N_STATES, I_R] = 1.0
+    B_aug = np.append(B_, 0.0)[:, None]
+    Q_aug = np.diag([*np.diag(Q), positive_scalar(q_integral, "q_integral")])
+    return _sampled_lqr(A_aug, B_aug, Q_aug, R, positive_scalar(dt, "dt"))
+
+
+def _sampled_lqr(
+    A_: NDArray[np.float64],
+    B_: NDArray[np.float64],
+    Q: NDArray[np.float64],
+    R: NDArray[np.float64],
+    dt: float,
+) -> LqrDesign:
+    """The sampled-data LQR of validated arrays (any state size): see :func:`design_dlqr`."""
     Ad, Bd = zoh(A_, B_, dt)
     # (Ad - I, Bd) spans the same Krylov space as (Ad, Bd) and is far better conditioned for
     # small dt (Ad - I ~ A dt, Bd ~ B dt), so the rank test runs on it.

@@ -11,6 +11,8 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
+from bbmujoco.analysis.catalog import ESTIMATORS
+from bbmujoco.analysis.catalog import check as check_controller
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, GAINS, Design, design
 from bbmujoco.analysis.operating_point import Linearization, linearize
 from bbmujoco.errors import OutputPathError, UserError
@@ -258,10 +260,31 @@ def render(run: Run, out: Path, p: BallBeamParams, args: argparse.Namespace) -> 
     )
 
 
+def design_plant(args: argparse.Namespace, p: BallBeamParams) -> Plant:
+    """The nonlinear model a command designs on: the one it runs, or ``--lin-from``'s."""
+    model = args.lin_from if args.model == "linear" else args.model
+    return nonlinear_plant(args, p, model)
+
+
 def design_at(args: argparse.Namespace, p: BallBeamParams, r: float) -> Design:
     """LQR and observer at ball position ``r`` (m) on the model the command runs (or linearizes)."""
-    model = args.lin_from if args.model == "linear" else args.model
     try:
-        return design(nonlinear_plant(args, p, model), r, args.q, args.rho, gain=args.gain)
+        return design(design_plant(args, p), r, args.q, args.rho, gain=args.gain)
     except DesignError as exc:
         raise UserError(str(exc)) from None
+
+
+def add_estimator(parser: argparse.ArgumentParser) -> None:
+    """``--estimator``: what a closed loop's controller feeds on."""
+    parser.add_argument(
+        "--estimator",
+        choices=ESTIMATORS,
+        default=None,
+        help="true state or the rig's multi-rate Kalman estimate (default: kalman for lqg, "
+        "true for the others)",
+    )
+
+
+def estimator(args: argparse.Namespace) -> str:
+    """The estimator ``--controller`` runs on (``--estimator`` or its default), checked."""
+    return check_controller(args.controller, args.estimator)

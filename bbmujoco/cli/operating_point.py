@@ -7,6 +7,7 @@ import json
 
 import numpy as np
 
+from bbmujoco.analysis import catalog
 from bbmujoco.analysis.design import eigen_pairs
 from bbmujoco.analysis.operating_point import linearize, trim
 from bbmujoco.cli import arguments as a
@@ -25,6 +26,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         a.add_model(p)
         if name == "design":
             a.add_design(p)
+            p.add_argument(
+                "--controller",
+                choices=catalog.BUILT_IN,
+                default="lqr",
+                help="what to design: the report's LQR and observer (lqr, lqg; at --r) or a "
+                "tracking controller (tvlqr, scheduled, mpc)",
+            )
         p.add_argument("--r", type=a.finite, default=0.5, help="ball position, m")
         a.add_json(p)
         p.set_defaults(func=func)
@@ -62,8 +70,10 @@ def run_linearize(args: argparse.Namespace) -> int:
 
 
 def run_design(args: argparse.Namespace) -> int:
-    """LQR gain and Kalman observer gain on a model's linearization."""
+    """LQR gain and Kalman observer gain on a model's linearization, or a tracking design."""
     p = load_params(args.params)
+    if args.controller not in ("lqr", "lqg"):
+        return _print_tracking(args, catalog.describe(args.controller, a.design_plant(args, p)))
     d = a.design_at(args, p, args.r)
     doc = {
         "model": args.model,
@@ -82,4 +92,23 @@ def run_design(args: argparse.Namespace) -> int:
         print(f"K = {d.lqr.K}\nL =\n{d.observer.L}")
         print(f"closed-loop eigenvalues = {d.lqr.closed_loop_eigenvalues}")
         print(f"observer eigenvalues = {d.observer.closed_loop_eigenvalues}")
+    return 0
+
+
+def _print_tracking(args: argparse.Namespace, doc: dict) -> int:
+    """Print a tracking controller's design: JSON, or its numbers by name."""
+    doc = {"model": args.model, "controller": args.controller, **doc}
+    if args.json:
+        print(json.dumps(doc))
+        return 0
+    print(f"{args.model}: {args.controller} design")
+    with np.printoptions(precision=5, suppress=True, linewidth=100):
+        for section, values in doc.items():
+            if isinstance(values, dict):
+                print(f"{section}:")
+                for key, value in values.items():
+                    shown = np.array(value) if isinstance(value, list) else value
+                    print(f"  {key} = {shown}")
+            elif section not in ("model", "controller"):
+                print(f"{section} = {values}")
     return 0

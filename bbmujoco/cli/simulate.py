@@ -1,4 +1,4 @@
-"""``bbmujoco simulate``: one run open loop, under LQR or under LQG, saved as ``.npz``."""
+"""``bbmujoco simulate``: one run open loop or under a built-in controller, saved as ``.npz``."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from bbmujoco.analysis import catalog
 from bbmujoco.cli import arguments as a
 from bbmujoco.errors import InvalidReference, UserError
 from bbmujoco.machine.params import load_params
@@ -18,11 +19,12 @@ from bbmujoco.simulation.reference import Reference
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``simulate``."""
-    p = sub.add_parser("simulate", help="run open loop, under LQR or under LQG")
+    p = sub.add_parser("simulate", help="run open loop or under a built-in controller")
     a.add_params(p)
     a.add_model(p, linear=True)
     a.add_design(p)
-    p.add_argument("--controller", choices=("open", "lqr", "lqg"), default="open")
+    p.add_argument("--controller", choices=("open", *catalog.BUILT_IN), default="open")
+    a.add_estimator(p)
     p.add_argument(
         "--ref", type=a.reference_items, help="reference R, or a schedule R0,R1@T1,... (m, s)"
     )
@@ -93,13 +95,16 @@ def run(args: argparse.Namespace) -> int:
         if args.video.resolve() == args.out.resolve():
             raise UserError(f"--video and --out name the same file {str(args.out)!r}")
         a.check_video(p, args)
+    estimator = None if args.controller == "open" else a.estimator(args)
     # a closed loop's design linearizes the same model at the same point --model linear needs
     d = a.design_at(args, p, args.r_lin) if args.controller != "open" else None
     plant = a.plant(args, p, d.lin if d is not None else None)
     if d is None:
         controller = constant(args.voltage)
-    else:
-        controller = d.state_feedback() if args.controller == "lqr" else d.lqg(p)
+    elif args.controller in ("lqr", "lqg"):  # the report's design, with its --q, --rho, --gain
+        controller = d.state_feedback() if estimator == "true" else d.lqg(p)
+    else:  # the tracking controllers design on the model --model linear is taken from
+        controller = catalog.build(args.controller, a.design_plant(args, p), estimator)
 
     result = simulate(
         plant,
@@ -118,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     result.meta.update(
         model=args.model,
         controller=args.controller,
+        estimator=estimator,
         motor=args.motor if args.model == "mujoco" else None,
         kinematics=args.kinematics
         if args.model == "ode" or (args.model == "linear" and args.lin_from == "ode")

@@ -116,6 +116,25 @@ class BallBeamParams:
         return self.kv * self.ke
 
     @functools.cached_property
+    def max_ball_acceleration(self) -> float:
+        """Largest ball acceleration the linkage allows, m/s^2.
+
+        ``g sin(alpha_max) / (1 + J / (M R^2))`` with ``alpha_max = asin(d / L)``, the
+        steepest beam angle the gear arm can reach (at top dead centre): about 0.21 m/s^2.
+        """
+        alpha_max = math.asin(self.gear_length / self.beam_length)
+        rolling = 1.0 + self.ball_inertia / (self.ball_mass * self.ball_radius**2)
+        return self.g * math.sin(alpha_max) / rolling
+
+    def rest_to_rest_time(self, distance: float) -> float:
+        """Shortest time to move the ball ``distance`` m from rest to rest, s.
+
+        Bang-bang at :attr:`max_ball_acceleration`: ``2 sqrt(|distance| / a_max)``, a lower
+        bound for any controller (the gear's own swing takes more).
+        """
+        return 2.0 * math.sqrt(abs(distance) / self.max_ball_acceleration)
+
+    @functools.cached_property
     def gear_hinge(self) -> tuple[float, float]:
         """Gear hinge position (x, z) in the world, m: (L - d, -A)."""
         return (self.beam_length - self.gear_length, -self.lever_length)

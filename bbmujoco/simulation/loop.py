@@ -89,7 +89,7 @@ def simulate(
         end); ``extra`` holds ``r_ref``, ``y`` (encoder and ultrasonic
         readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for a
         controller with an estimate, ``x_hat``; ``meta`` holds the plant's diagnostics
-        (MuJoCo: ``max_loop_gap``).
+        (MuJoCo: ``max_loop_gap``) and the controller's.
     """
     sensors = sensors or SensorConfig.for_params(plant.params)
     x0 = np.array(x0, dtype=float)  # a copy: the run's first sample
@@ -153,5 +153,6 @@ def simulate(
     meta = {"period": period, "timestep": plant.timestep, "noise": noise, "seed": seed}
     meta["saturation"] = saturation if saturation else None
     meta.update(plant.diagnostics())
+    meta.update(controller.diagnostics())
     t_off = float(t[off[0]]) if off.size else math.nan
     return Run(t=t, x=x_log, u=np.array(u), t_ball_off=t_off, extra=extra, meta=meta)

@@ -1,0 +1,60 @@
+"""A plant's model over the ball's range, for the controllers that schedule or plan on it.
+
+Two tables: trims on a grid of ball positions, and the dynamics over a grid of gear angles
+and ball positions. Both come from the plant's own methods (trim,
+:meth:`~bbmujoco.simulation.plant.Plant.derivative`,
+:meth:`~bbmujoco.simulation.plant.Plant.jacobian`): on MuJoCo, ``mj_forward`` through the
+state mapping. They are computed once per controller design and kept in the controller.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from bbmujoco.analysis.operating_point import linearize
+from bbmujoco.simulation.plant import Plant
+from controllers.schedule import TrimTable
+from controllers.tvlqr import DynamicsMap
+
+
+def trim_table(plant: Plant, r: Sequence[float]) -> TrimTable:
+    """Trim and linearize ``plant`` at each ball position ``r`` (m)."""
+    lins = [linearize(plant, float(ri)) for ri in r]
+    return TrimTable(
+        r=np.array([lin.r for lin in lins]),
+        u0=np.array([lin.u0 for lin in lins]),
+        A=np.array([lin.A for lin in lins]),
+        B=np.array([lin.B[:, 0] for lin in lins]),
+    )
+
+
+def dynamics_map(
+    plant: Plant, theta: Sequence[float], r: Sequence[float], voltage: float
+) -> DynamicsMap:
+    """The plant's derivative (at 0 V) and Jacobian (at ``voltage``, V) over a grid, at rest.
+
+    Parameters
+    ----------
+    plant : Plant
+        The model.
+    theta : sequence of float
+        Gear angles, rad, increasing, inside the linkage's range.
+    r : sequence of float
+        Ball positions, m, increasing, on the beam.
+    voltage : float
+        Voltage the Jacobians are taken at (a typical trim), V; the model is affine in the
+        voltage, so ``f0 + B u`` gives the derivative at any other.
+    """
+    theta, r = np.asarray(theta, dtype=float), np.asarray(r, dtype=float)
+    f0 = np.empty((theta.size, r.size, 4))
+    A = np.empty((theta.size, r.size, 4, 4))
+    B = np.empty((theta.size, r.size, 4))
+    for i, th in enumerate(theta):
+        for j, rj in enumerate(r):
+            x = np.array([th, 0.0, rj, 0.0])
+            f0[i, j] = plant.derivative(x, 0.0)
+            A_ij, B_ij = plant.jacobian(x, voltage)
+            A[i, j], B[i, j] = A_ij, B_ij[:, 0]
+    return DynamicsMap(theta=theta, r=r, f0=f0, A=A, B=B)
