@@ -5,9 +5,10 @@ Modules: :mod:`~controllers.base` (the controller protocol), :mod:`~controllers.
 observer), :mod:`~controllers.multirate` (the rig's multi-rate model and filter steady
 state), :mod:`~controllers.multirate_filter` (the filters' common base),
 :mod:`~controllers.kalman_filter` and :mod:`~controllers.fixed_gain_kalman` (the two
-filters), :mod:`~controllers.lqg` (output feedback), :mod:`~controllers.covariance`.
+filters), :mod:`~controllers.lqg` (output feedback), :mod:`~controllers.mpc` (constrained linear
+MPC on OSQP), :mod:`~controllers.covariance`.
 
-Pure numpy / scipy / python-control; never imports mujoco. State
+Pure numpy / scipy / python-control / osqp; never imports mujoco. State
 ``x = [theta, theta_dot, r, r_dot]`` (rad, rad/s, m, m/s), input ``u`` = motor voltage (V),
 measured outputs ``y = [theta, r]``. Bad design input raises :class:`DesignError`.
 """
@@ -16,6 +17,7 @@ from controllers.base import Controller, Observation
 from controllers.covariance import SampledCovariance, lyapunov_covariance, sampled_covariance
 from controllers.discretize import gramian_integral, sampled_cost, zoh
 from controllers.errors import DesignError
+from controllers.estimated import OnEstimate
 from controllers.fixed_gain_kalman import FixedGainKalman
 from controllers.kalman_filter import MultiRateKalman
 from controllers.lqe import (
@@ -27,6 +29,7 @@ from controllers.lqe import (
 )
 from controllers.lqg import LqgController
 from controllers.lqr import LqrDesign, design_dlqr, design_lqr, lqr_weights
+from controllers.mpc import LinearMpc
 from controllers.multirate import (
     MultiRateModel,
     PeriodicKalmanGains,
@@ -42,12 +45,14 @@ __all__ = [
     "Controller",
     "DesignError",
     "FixedGainKalman",
+    "LinearMpc",
     "LqgController",
     "LqrDesign",
     "MultiRateEstimator",
     "MultiRateKalman",
     "MultiRateModel",
     "Observation",
+    "OnEstimate",
     "ObserverDesign",
     "PeriodicKalmanGains",
     "SampledCovariance",

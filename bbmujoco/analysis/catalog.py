@@ -121,7 +121,10 @@ class TrackingDesign:
     mpc_horizon : int
         Its prediction horizon, MPC periods.
     theta_max : float
-        The MPC's hard bound on the gear angle, rad (a margin below top dead centre).
+        The MPC's hard bound on the gear angle, rad (a margin below top dead centre, where
+        the linear model's ball acceleration is still within 20 % of the machine's).
+    disturbance_gain : float
+        Share of each period's prediction error the MPC's input-disturbance estimate takes.
     """
 
     r_grid: tuple[float, ...] = tuple(np.round(np.linspace(0.1, 0.9, 9), 12))
@@ -132,13 +135,14 @@ class TrackingDesign:
     step_threshold: float = 0.005
     tvlqr_q: tuple[float, ...] = (1.0, 0.0, 10.0, 0.0)
     scheduled_q: tuple[float, ...] = (1.0, 0.0, 10.0, 10.0)
-    mpc_q: tuple[float, ...] = (1.0, 0.0, 10.0, 0.0)
+    mpc_q: tuple[float, ...] = (1.0, 0.0, 20.0, 20.0)
     rho: float = 0.1
     q_integral: float = 10.0
     integral_band: float = 0.03
     mpc_period: float = 0.05
     mpc_horizon: int = 80
-    theta_max: float = 1.3
+    theta_max: float = 1.1
+    disturbance_gain: float = 0.5
 
 
 #: The tracking controllers' settings.
@@ -193,6 +197,7 @@ def mpc(plant: Plant, s: TrackingDesign) -> LinearMpc:
         horizon=s.mpc_horizon,
         u_max=p.rated_voltage,
         theta_max=s.theta_max,
+        disturbance_gain=s.disturbance_gain,
     )
 
 

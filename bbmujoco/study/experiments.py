@@ -1,4 +1,4 @@
-"""The study's experiments E1-E14 as declarative definitions.
+"""The study's experiments E1-E15 as declarative definitions.
 
 Each :class:`~bbmujoco.study.definitions.Experiment` names what it measures, the report's
 published value for each quantity, the function that measures them on a model ("ode" or
@@ -33,6 +33,7 @@ from bbmujoco.study.open_loop import (
     trim_curve,
 )
 from bbmujoco.study.published import PUBLISHED_NOISE_10PCT
+from bbmujoco.study.tracking import E15_CONTROLLERS, tracking_controllers
 
 E7_RHOS = (1.0, 0.1, 0.01, 0.001)
 E8_RHOS = (1.0, 0.1, 0.01)
@@ -299,6 +300,37 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         measure=lqg_against_lqr,
         figures=fig.lqg_vs_lqr,
         video="lqg",
+    ),
+    Experiment(
+        id="E15",
+        title="Tracking near the limit: the report's LQR against tvlqr, scheduled and mpc",
+        published_figure="— (beyond the report; its section 3.1.4 names the cures)",
+        description=(
+            "The benchmark's 0.2 → 0.8 m step and 0.3 ↔ 0.7 m square wave under the 4 V limit, "
+            "each controller designed on the model it runs on: on the true state without "
+            "noise, and on the rig's Kalman estimate with 1 % motor noise. Settling is into "
+            "±2 % of the step (±1.2 cm) and staying; the time-optimal move takes "
+            "2 √(Δr / a_max). J is the course's tracking score on the square wave."
+        ),
+        quantities=(
+            Quantity("bound", "time-optimal 0.6 m move, s", "—"),
+            Quantity("settle_own_lqr_state", "LQR: settling to its own final value, s", "—"),
+            *(
+                Quantity(f"{metric}_{name}_{feedback}", f"{name}, {feedback}: {label}", shown)
+                for name in E15_CONTROLLERS
+                for feedback in ("state", "output")
+                for metric, label, shown in (
+                    ("settle", "settling, s", "never" if name == "lqr" else "—"),
+                    ("overshoot", "overshoot, %", "peaks near 0.84 m" if name == "lqr" else "—"),
+                    ("ss_mm", "|steady-state error|, mm", "about 20" if name == "lqr" else "—"),
+                    ("theta_max", "largest |θ|, rad", "—"),
+                    ("J", "square-wave score J", "—"),
+                )
+            ),
+        ),
+        measure=tracking_controllers,
+        figures=fig.tracking,
+        video="tvlqr_step_state",
     ),
 )
 

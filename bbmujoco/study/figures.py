@@ -172,3 +172,18 @@ def lqg_vs_lqr(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
     runs = [("LQG (output feedback)", mj.runs["lqg"]), ("LQR (state feedback)", mj.runs["lqr"])]
     title = f"{exp_id}: output against state feedback (MuJoCo, 1 % noise)"
     return [state_figure(runs, title, folder / f"{exp_id}.png")]
+
+
+def tracking(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E15: the report's LQR and the tracking controllers on MuJoCo, one figure per run kind."""
+    from bbmujoco.study.tracking import E15_CASES, E15_CONTROLLERS, FEEDBACK, run_key
+
+    runs = outcomes["mujoco"].runs
+    paths = []
+    for case in E15_CASES:
+        for feedback in FEEDBACK:
+            shown = [(name, runs[run_key(name, case, feedback)]) for name in E15_CONTROLLERS]
+            title = f"{exp_id}: {case}, {feedback} feedback (MuJoCo, 4 V limit)"
+            path = folder / f"{exp_id}_{run_key('all', case, feedback)[4:]}.png"
+            paths.append(state_figure(shown, title, path))
+    return paths
