@@ -122,14 +122,15 @@ class TrackingDesign:
         Its prediction horizon, MPC periods.
     theta_max : float
         The MPC's hard bound on the gear angle, rad (a margin below top dead centre, where
-        the linear model's ball acceleration is still within 20 % of the machine's).
+        the linear model's ball acceleration is still within 20 % of the machine's, and
+        inside the course score's 60 degrees).
     disturbance_gain : float
         Share of each period's prediction error the MPC's input-disturbance estimate takes.
     """
 
     r_grid: tuple[float, ...] = tuple(np.round(np.linspace(0.1, 0.9, 9), 12))
     theta_grid: tuple[float, ...] = tuple(np.round(np.linspace(-1.4, 1.4, 15), 12))
-    plan_acceleration: float = 0.9
+    plan_acceleration: float = 0.8
     setpoint_acceleration: float = 0.7
     ramp: float = 0.5
     step_threshold: float = 0.005
@@ -141,7 +142,7 @@ class TrackingDesign:
     integral_band: float = 0.03
     mpc_period: float = 0.05
     mpc_horizon: int = 80
-    theta_max: float = 1.1
+    theta_max: float = 1.0
     disturbance_gain: float = 0.5
 
 

@@ -1,0 +1,72 @@
+"""``bbmujoco score``: controllers on the fixed tracking suite, one table row each."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from bbmujoco.analysis.benchmark import CASES, detail_tables, score, table
+from bbmujoco.analysis.catalog import BUILT_IN, ESTIMATORS
+from bbmujoco.cli import arguments as a
+from bbmujoco.machine.params import load_params
+from bbmujoco.progress import progress_bar
+
+DESCRIPTION = f"""\
+Score controllers on the fixed tracking suite on MuJoCo (4 V limit): steps, a square wave
+and a sine, each without and with 1 % motor noise. A CONTROLLER is a built-in
+({", ".join(BUILT_IN)}) or module:Class, your own subclass of controllers.Controller,
+constructed with no arguments (it designs itself; --estimator does not apply to it) and
+imported with the working folder on the module path. Cases: {", ".join(CASES)}."""
+
+
+def _names(text: str) -> list[str]:
+    """Parse ``NAME,NAME,...`` (the suite checks the names)."""
+    return [name.strip() for name in text.split(",")]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``score``."""
+    p = sub.add_parser(
+        "score",
+        help="score controllers on the tracking suite",
+        description=DESCRIPTION,
+    )
+    p.add_argument(
+        "controllers", nargs="+", metavar="CONTROLLER", help="a built-in name or module:Class"
+    )
+    p.add_argument(
+        "--estimator",
+        choices=ESTIMATORS,
+        default=None,
+        help="what the built-ins feed on (default: lqg the Kalman estimate, others the state)",
+    )
+    p.add_argument(
+        "--jobs", type=a.integer(0, 256), default=0, help="worker processes (0: one per core)"
+    )
+    p.add_argument(
+        "--cases", type=_names, metavar="NAME,...", help="run only these cases (default all)"
+    )
+    p.add_argument("--detail", action="store_true", help="also print a row per case and step")
+    a.add_params(p)
+    a.add_json(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Score each controller and print the table (and the details), or JSON."""
+    board = score(
+        args.controllers,
+        estimator=args.estimator,
+        params=load_params(args.params),
+        cases=args.cases,
+        jobs=args.jobs or None,
+        progress=lambda f: progress_bar(f, "scoring"),
+    )
+    if args.json:
+        print(json.dumps(board.to_json()))
+        return 0
+    print(table(board))
+    if args.detail:
+        print()
+        print(detail_tables(board))
+    return 0
