@@ -10,6 +10,8 @@ from collections.abc import Callable
 from concurrent.futures import BrokenExecutor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+from bbmujoco.analysis import benchmark
+from bbmujoco.analysis.catalog import BUILT_IN
 from bbmujoco.errors import ComputationFailed, OutputPathError
 from bbmujoco.files import atomic_folder, probe_folder
 from bbmujoco.machine.params import BallBeamParams
@@ -53,12 +55,28 @@ def _section(
     return lines + [""]
 
 
+def _benchmark_section(board: benchmark.Scoreboard) -> list[str]:
+    """The tracking benchmark's table (``bbmujoco score`` on every built-in controller)."""
+    return [
+        "## The tracking benchmark",
+        "",
+        "`bbmujoco score` on every built-in controller, on MuJoCo under the 4 V limit "
+        f"(cases: {', '.join(board.cases)}); docs/tracking.md describes the suite and metrics.",
+        "",
+        benchmark.table(board),
+        "",
+    ]
+
+
 def _progress(done: int, total: int, label: str) -> None:
     progress_bar(done / total, f"{done}/{total} {label}")
 
 
 #: What a study folder holds; only such a folder (or an empty one) is replaced.
 STUDY_LAYOUT = {"report.md", "data", "figures", "videos"}
+
+#: The benchmark cases of a quick study (a full one runs the whole suite).
+QUICK_CASES = ("step-0.2-0.8", "square")
 
 #: Video settings of the full study and of a quick one: (fps, (width, height)).
 VIDEO = {False: (30.0, (1280, 720)), True: (15.0, (640, 360))}
@@ -157,7 +175,7 @@ def reproduce(
         results: dict[str, dict[str, Outcome]] = {}
         figures: dict[str, list[Path]] = {}
         videos: dict[str, Path] = {}
-        total = len(EXPERIMENTS) * (len(MODELS) + 1) + sum(1 for e in EXPERIMENTS if e.video)
+        total = len(EXPERIMENTS) * (len(MODELS) + 1) + sum(1 for e in EXPERIMENTS if e.video) + 1
         done = 0
 
         def save(exp_id: str, model: str, outcome: Outcome) -> None:
@@ -182,6 +200,10 @@ def reproduce(
                 animate(run, path, p, fps=fps, size=size)
                 videos[exp.id] = path
                 done += 1
+        _progress(done, total, "benchmark")
+        board = benchmark.score(
+            BUILT_IN, params=p, cases=QUICK_CASES if quick else None, jobs=jobs or None
+        )
         _progress(total, total, "done")
         lines = ["# The ball-and-beam study, reproduced", ""]
         lines += [
@@ -192,6 +214,7 @@ def reproduce(
         ]
         for exp in EXPERIMENTS:
             lines += _section(exp, results[exp.id], figures[exp.id], videos.get(exp.id))
+        lines += _benchmark_section(board)
         (work / "report.md").write_text("\n".join(lines))
     print(summary_table(results))
     print(f"report: {out / 'report.md'}")

@@ -1,0 +1,110 @@
+"""The tracking controllers on MuJoCo: E15's claims, the command line, the suite's bounds."""
+
+import json
+
+import pytest
+from cli_runner import run_in_process
+
+from bbmujoco.analysis import benchmark
+from bbmujoco.analysis.metrics import run_metrics, step_metrics
+from bbmujoco.simulation.run import Run
+
+NEW = ("tvlqr", "scheduled", "mpc")
+
+
+def _step(study, name, feedback="state"):
+    run = Run.load(study / "data" / f"E15_mujoco_{name}_step_{feedback}.npz")
+    (step,) = benchmark.CASES["step-0.2-0.8"].steps
+    s = step_metrics(run.t, run.x[:, 2], step.r_from, step.r_to, step.t, step.t_end)
+    return s, run_metrics(run)
+
+
+@pytest.mark.xdist_group("study")
+def test_e15_the_best_new_controller_tracks_near_the_limit(quick_study, params):
+    study = quick_study / "runs" / "study"
+    bound = params.rest_to_rest_time(0.6)
+    s, m = _step(study, "tvlqr")
+    assert s.settling_time <= 1.5 * bound  # into +-1.2 cm and staying, within 5.1 s
+    assert s.overshoot < 5.0
+    assert abs(m.ss_error) <= 1e-3
+    assert m.max_theta < 1.4
+
+
+@pytest.mark.xdist_group("study")
+def test_e15_every_new_controller_beats_the_reports_lqr(quick_study):
+    study = quick_study / "runs" / "study"
+    lqr_step, lqr_run = _step(study, "lqr")
+    assert lqr_step.settling_time == float("inf")  # it never reaches +-1.2 cm of 0.8 m
+    for name in NEW:
+        s, m = _step(study, name)
+        # 30 % sooner than the LQR settles even to its own final value
+        assert s.settling_time <= 0.7 * lqr_step.settling_time_own, name
+        assert abs(m.ss_error) < abs(lqr_run.ss_error), name
+        for feedback in ("state", "output"):
+            run = Run.load(study / "data" / f"E15_mujoco_{name}_square_{feedback}.npz")
+            assert run_metrics(run).bounded, (name, feedback)
+
+
+@pytest.mark.parametrize("name", NEW)
+def test_every_new_controller_stays_bounded_on_the_sine(name, params):
+    score = benchmark.run_case(name, None, params, "sine+noise")
+    assert score.bounded and not score.failed
+    assert abs(score.ss_error) < 0.02
+
+
+def test_simulate_runs_a_tracking_controller_on_the_kalman_estimate(tmp_path):
+    out = tmp_path / "run.npz"
+    res = run_in_process(
+        "simulate",
+        "--controller",
+        "scheduled",
+        "--estimator",
+        "kalman",
+        "--r0",
+        "0.3",
+        "--ref",
+        "0.5",
+        "--noise",
+        "0.01",
+        "--duration",
+        "3",
+        "--out",
+        out,
+    )
+    assert res.returncode == 0, res.stderr
+    run = Run.load(out)
+    assert run.meta["controller"] == "scheduled" and run.meta["estimator"] == "kalman"
+    assert "x_hat" in run.extra and abs(run.u).max() <= 4.0
+
+
+def test_design_prints_what_the_mpc_designs(params):
+    res = run_in_process("design", "--controller", "mpc", "--json")
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    # the horizon sees a whole 0.6 m move through
+    assert doc["horizon_seconds"] >= params.rest_to_rest_time(0.6)
+    assert len(doc["K"]) == 4 and doc["theta_max"] < 1.5707963
+
+
+def test_design_prints_the_tvlqr_plan(params):
+    res = run_in_process("design", "--controller", "tvlqr", "--json")
+    assert res.returncode == 0, res.stderr
+    plan = json.loads(res.stdout)["plan"]
+    assert plan["time_optimal_bound"] <= plan["duration"] <= 1.5 * plan["time_optimal_bound"]
+    assert plan["peak_acceleration"] <= params.max_ball_acceleration
+    assert plan["max_abs_voltage"] < params.rated_voltage
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("--controller", "lqg", "--estimator", "true"), "lqg is the report's LQR"),
+        (("--controller", "mpc", "--estimator", "ekf"), "invalid choice: 'ekf'"),
+        (("--controller", "pid"), "invalid choice: 'pid'"),
+    ],
+)
+def test_bad_controller_choices_are_refused_in_one_line(tmp_path, args, message):
+    res = run_in_process("simulate", *args, "--out", tmp_path / "x.npz")
+    assert res.returncode == 2
+    assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x.npz").exists()
