@@ -6,6 +6,7 @@ from markdown_it import MarkdownIt
 from published import PUBLISHED_U0
 
 from bbmujoco.cli import main
+from bbmujoco.analysis.catalog import BUILT_IN, default_estimator
 from bbmujoco.study.experiments import EXPERIMENTS
 from bbmujoco.study.report import measure_all
 
@@ -60,12 +61,17 @@ def _tables(markdown: str) -> list[list[list[str]]]:
 @pytest.mark.xdist_group("study")
 def test_report_tables_are_valid_gfm(quick_study):
     report = (quick_study / "runs" / "study" / "report.md").read_text()
-    tables = _tables(report)
+    *tables, benchmark_table = _tables(report)
     assert len(tables) == len(EXPERIMENTS)
     for rows in tables:
         header = rows[0]
         assert header == ["quantity", "published", "analytic", "MuJoCo"]
         assert all(len(row) == len(header) for row in rows), rows
+    # the tracking benchmark: one row per built-in controller, every cell filled
+    assert [row[0] for row in benchmark_table[1:]] == [
+        f"{n} ({default_estimator(n)})" for n in BUILT_IN
+    ]
+    assert all(len(row) == len(benchmark_table[0]) and all(row) for row in benchmark_table)
     cells = [cell for rows in tables for row in rows for cell in row]
     assert "ρ = 0.1: largest |V|, V" in cells  # the escaped bar reads as a bar
     assert any("|θ|" in cell for cell in cells)

@@ -304,7 +304,7 @@ EXPERIMENTS: tuple[Experiment, ...] = (
     Experiment(
         id="E15",
         title="Tracking near the limit: the report's LQR against tvlqr, scheduled and mpc",
-        published_figure="— (beyond the report; its section 3.1.4 names the cures)",
+        published_figure="none: beyond the report",
         description=(
             "The benchmark's 0.2 → 0.8 m step and 0.3 ↔ 0.7 m square wave under the 4 V limit, "
             "each controller designed on the model it runs on: on the true state without "
