@@ -5,8 +5,8 @@ import pytest
 from markdown_it import MarkdownIt
 from published import PUBLISHED_U0
 
-from bbmujoco.cli import main
 from bbmujoco.analysis.catalog import BUILT_IN, default_estimator
+from bbmujoco.cli import main
 from bbmujoco.study.experiments import EXPERIMENTS
 from bbmujoco.study.report import measure_all
 
