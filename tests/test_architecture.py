@@ -15,7 +15,7 @@ PACKAGES = ("bbmujoco", "controllers")
 
 #: Layers from the bottom; a module may import its own subpackage or any lower layer.
 LAYERS = {
-    "bbmujoco": 0,  # the package itself: __init__, errors, files, progress
+    "bbmujoco": 0,  # the package itself: __init__, errors, files, progress, workers
     "bbmujoco.mjcf": 0,
     "controllers": 0,
     "bbmujoco.machine": 1,

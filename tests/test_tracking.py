@@ -108,3 +108,13 @@ def test_bad_controller_choices_are_refused_in_one_line(tmp_path, args, message)
     assert res.returncode == 2
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "x.npz").exists()
+
+
+@pytest.mark.parametrize("name", ["tvlqr", "mpc"])
+def test_a_reused_built_in_scores_as_a_fresh_one(name, params):
+    """The benchmark designs a built-in once per process: reset, it must run as new."""
+    benchmark._built_in.cache_clear()
+    fresh = benchmark.run_case(name, "kalman", params, "step-0.5-0.3+noise")
+    benchmark.run_case(name, "kalman", params, "square")  # leaves the controller elsewhere
+    again = benchmark.run_case(name, "kalman", params, "step-0.5-0.3+noise")
+    assert (again.J, again.ss_error, again.max_theta) == (fresh.J, fresh.ss_error, fresh.max_theta)

@@ -26,15 +26,13 @@ whatever the number of processes. The solve time is that of the controller's
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
-import multiprocessing
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import BrokenExecutor, ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -44,12 +42,15 @@ from numpy.typing import ArrayLike, NDArray
 import controllers
 from bbmujoco.analysis.catalog import BUILT_IN, build, check
 from bbmujoco.analysis.metrics import STEADY_WINDOW, run_metrics, step_metrics
-from bbmujoco.errors import ComputationFailed, InvalidReference, UserError
+from bbmujoco.errors import InvalidReference, UserError
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
+from bbmujoco.simulation.plant import Plant
 from bbmujoco.simulation.reference import Reference
+from bbmujoco.simulation.run import Run
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
+from bbmujoco.workers import in_order
 from controllers import Controller, Observation
 
 #: The plant every case runs on.
@@ -239,9 +240,20 @@ def check_spec(spec: str, estimator: str | None = None) -> str | None:
 
 
 def make_controller(spec: str, estimator: str | None, p: BallBeamParams) -> Controller:
-    """The controller ``spec`` names: a built-in designed on the machine, or the user's class."""
+    """The controller ``spec`` names: a built-in designed on the machine, or the user's class.
+
+    A built-in is designed once per process and reused, reset, for every case it runs (its
+    design, a second or so for ``tvlqr``, depends only on these arguments; a reset
+    controller runs as a new one). A user's class is constructed anew for each case: its
+    reset is not ours to trust.
+    """
     if ":" in spec:
         return _construct(spec)
+    return _built_in(spec, estimator, p)
+
+
+@functools.cache
+def _built_in(spec: str, estimator: str | None, p: BallBeamParams) -> Controller:
     return build(spec, make_plant(PLANT, p), estimator)
 
 
@@ -493,20 +505,29 @@ class Scoreboard:
 
 
 # --- running -------------------------------------------------------------------------------
-def run_case(spec: str, estimator: str | None, p: BallBeamParams, name: str) -> CaseScore:
-    """Score controller ``spec`` on the case called ``name`` (looked up, not pickled)."""
-    case = CASES[name]
-    timed = TimedController(make_controller(spec, estimator, p))
-    run = simulate(
-        make_plant(PLANT, p),
-        timed,
+def run_on(case: Case, plant: Plant, controller: Controller) -> Run:
+    """Run ``controller`` on ``plant`` through ``case``.
+
+    From rest at the case's ``r0``, with its reference, noise and seed, under the plant's
+    rated-voltage limit.
+    """
+    return simulate(
+        plant,
+        controller,
         [0.0, 0.0, case.r0, 0.0],
         case.duration,
         reference=case.reference,
         noise=case.noise,
-        saturation=p.rated_voltage,
+        saturation=plant.params.rated_voltage,
         seed=case.seed,
     )
+
+
+def run_case(spec: str, estimator: str | None, p: BallBeamParams, name: str) -> CaseScore:
+    """Score controller ``spec`` on the case called ``name`` (looked up, not pickled)."""
+    case = CASES[name]
+    timed = TimedController(make_controller(spec, estimator, p))
+    run = run_on(case, make_plant(PLANT, p), timed)
     steps = tuple(
         StepScore(
             case=name,
@@ -528,37 +549,16 @@ def run_case(spec: str, estimator: str | None, p: BallBeamParams, name: str) -> 
     )
 
 
-def _ignore_ctrl_c() -> None:
-    """In a worker: leave Ctrl-C to the main process, which stops the pool."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 Task = tuple[str, str | None, BallBeamParams, str]
 
 
 def _run_all(tasks: list[Task], jobs: int, progress: Callable[[float], None]) -> list[CaseScore]:
     """Run ``tasks`` (run_case's arguments), ``jobs`` processes at a time, in their order."""
-    if jobs == 1:
-        results = []
-        for i, task in enumerate(tasks):
-            results.append(run_case(*task))
-            progress((i + 1) / len(tasks))
-        return results
-    context = multiprocessing.get_context("spawn")
-    workers = min(jobs, len(tasks))
-    with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_ctrl_c) as pool:
-        futures = [pool.submit(run_case, *task) for task in tasks]
-        try:
-            results = []
-            for future in futures:  # in submission order: the same whatever finishes first
-                results.append(future.result())
-                progress(len(results) / len(tasks))
-            return results
-        except BrokenExecutor as exc:
-            raise ComputationFailed(f"a worker process of the benchmark died: {exc}") from None
-        finally:
-            for future in futures:
-                future.cancel()
+    results = []
+    for result in in_order(run_case, tasks, jobs, "the benchmark"):
+        results.append(result)
+        progress(len(results) / len(tasks))
+    return results
 
 
 def score(

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
+from bbmujoco.analysis.operating_point import linearize
 from bbmujoco.errors import UserError
 from bbmujoco.simulation.plant import Plant
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
@@ -80,13 +81,13 @@ def build(
         For an unknown name or estimator.
     """
     estimator = check(name, estimator)
-    d = design(plant, r_lin, FINAL_Q, FINAL_RHO)
     if name in ("lqr", "lqg"):
-        if estimator == "kalman":
-            return d.lqg(plant.params)
-        return d.state_feedback()
+        d = design(plant, r_lin, FINAL_Q, FINAL_RHO)
+        return d.lqg(plant.params) if estimator == "kalman" else d.state_feedback()
     inner = {"tvlqr": tvlqr, "scheduled": scheduled, "mpc": mpc}[name](plant, TRACKING)
-    return OnEstimate(inner, d.estimator(plant.params)) if estimator == "kalman" else inner
+    if estimator == "true":
+        return inner
+    return OnEstimate(inner, design(plant, r_lin).estimator(plant.params))
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,7 @@ def mpc(plant: Plant, s: TrackingDesign) -> LinearMpc:
     from controllers.mpc import LinearMpc
 
     p = plant.params
-    lin = design(plant, R_LIN).lin
+    lin = linearize(plant, R_LIN)
     return LinearMpc(
         lin.A,
         lin.B,

@@ -175,7 +175,7 @@ def step_metrics(
         raise ValueError(f"a step needs r_from != r_to, got {r_from} both")
     t, r = np.asarray(t, dtype=float), np.asarray(r, dtype=float)
     mask = _segment(t, t_step, t_end)
-    final = float(np.mean(r[mask & _segment(t, t_end - window, t_end)]))
+    final = final_value(t, r, window, t_end)
     excess = float(np.max(np.sign(size) * (r[mask] - r_to)))
     tolerance = band * abs(size)
     return StepMetrics(
@@ -190,9 +190,16 @@ def steady_state_error(
     t: ArrayLike, r: ArrayLike, r_ref: ArrayLike, window: float = STEADY_WINDOW
 ) -> float:
     """Signed mean of ``r - r_ref`` over the last ``window`` s of the samples, m."""
+    return final_value(t, np.asarray(r, dtype=float) - np.asarray(r_ref, dtype=float), window)
+
+
+def final_value(
+    t: ArrayLike, y: ArrayLike, window: float = STEADY_WINDOW, t_end: float | None = None
+) -> float:
+    """Mean of ``y`` over the ``window`` s up to ``t_end`` (s; default the last sample)."""
     t = np.asarray(t, dtype=float)
-    error = np.asarray(r, dtype=float) - np.asarray(r_ref, dtype=float)
-    return float(np.mean(error[_segment(t, t[-1] - window, t[-1])]))
+    t_end = float(t[-1]) if t_end is None else t_end
+    return float(np.mean(np.asarray(y, dtype=float)[_segment(t, t_end - window, t_end)]))
 
 
 def iae(t: ArrayLike, r: ArrayLike, r_ref: ArrayLike) -> float:

@@ -12,6 +12,7 @@ from collections.abc import Callable
 import numpy as np
 
 from bbmujoco.analysis.design import design
+from bbmujoco.analysis.metrics import final_value
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.linear_plant import LinearPlant
 from bbmujoco.simulation.loop import simulate
@@ -147,10 +148,9 @@ def kalman_estimate_errors(p: BallBeamParams, model: str, quick: bool) -> Outcom
 def lqg_against_lqr(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     """E14: output feedback against state feedback on the same step, noise and seed."""
     lqg, lqr = lqg_and_lqr_runs(p, model, quick)
-    last = lqg.t >= lqg.t[-1] - 2.0
     values = {
-        "r_final_lqg": float(lqg.x[last, 2].mean()),
-        "r_final_lqr": float(lqr.x[last, 2].mean()),
+        "r_final_lqg": final_value(lqg.t, lqg.x[:, 2]),
+        "r_final_lqr": final_value(lqr.t, lqr.x[:, 2]),
         "max_r_difference": float(np.abs(lqg.x[:, 2] - lqr.x[:, 2]).max()),
         "max_V_lqg": float(np.abs(lqg.u).max()),
     }

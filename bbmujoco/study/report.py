@@ -3,21 +3,19 @@
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
-import signal
 from collections.abc import Callable
-from concurrent.futures import BrokenExecutor, ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 from bbmujoco.analysis import benchmark
 from bbmujoco.analysis.catalog import BUILT_IN
-from bbmujoco.errors import ComputationFailed, OutputPathError
+from bbmujoco.errors import OutputPathError
 from bbmujoco.files import atomic_folder, probe_folder
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.progress import progress_bar
 from bbmujoco.study.definitions import Experiment, Outcome
 from bbmujoco.study.experiments import EXPERIMENTS, by_id
+from bbmujoco.workers import in_order
 
 MODELS = ("ode", "mujoco")
 
@@ -111,11 +109,6 @@ def _check_output(out: Path) -> Path:
     return parent
 
 
-def _ignore_ctrl_c() -> None:
-    """In a worker: leave Ctrl-C to the main process, which stops the pool."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
 def _measure(p: BallBeamParams, exp_id: str, model: str, quick: bool) -> Outcome:
     """One experiment on one model (in a worker process: looked up by id, not pickled)."""
     return by_id(exp_id).measure(p, model, quick)
@@ -130,26 +123,14 @@ def measure_all(
 ) -> None:
     """Measure each ``(experiment id, model)`` of ``steps``, ``jobs`` processes at a time.
 
-    ``on_done(exp_id, model, outcome)`` is called in this process as each one finishes. The
-    measurements are independent and seeded, so the numbers depend neither on ``jobs`` nor
-    on the order they finish in. Workers are spawned, not forked: a fresh interpreter holds
-    no OpenGL context or MuJoCo callback of this process.
+    ``on_done(exp_id, model, outcome)`` is called in this process as each one is collected,
+    in the order of ``steps`` (:func:`~bbmujoco.workers.in_order`). The measurements are
+    independent and seeded, so the numbers do not depend on ``jobs``.
     """
-    if jobs == 1:
-        for exp_id, model in steps:
-            on_done(exp_id, model, _measure(p, exp_id, model, quick))
-        return
-    context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(jobs, mp_context=context, initializer=_ignore_ctrl_c) as pool:
-        futures = {pool.submit(_measure, p, e, m, quick): (e, m) for e, m in steps}
-        try:
-            for future in as_completed(futures):
-                on_done(*futures[future], future.result())
-        except BrokenExecutor as exc:
-            raise ComputationFailed(f"a worker process of the study died: {exc}") from None
-        finally:
-            for future in futures:
-                future.cancel()
+    tasks = [(p, exp_id, model, quick) for exp_id, model in steps]
+    results = in_order(_measure, tasks, jobs, "the study")
+    for (exp_id, model), outcome in zip(steps, results, strict=True):
+        on_done(exp_id, model, outcome)
 
 
 def reproduce(

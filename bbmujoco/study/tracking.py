@@ -12,7 +12,6 @@ import numpy as np
 from bbmujoco.analysis import benchmark, catalog
 from bbmujoco.analysis.metrics import run_metrics, step_metrics
 from bbmujoco.machine.params import BallBeamParams
-from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.study.definitions import Outcome
 
@@ -50,16 +49,7 @@ def tracking_controllers(p: BallBeamParams, model: str, quick: bool) -> Outcome:
             controller = catalog.build(name, plant, estimator)
             for case_name in E15_CASES:
                 case = benchmark.CASES[case_name + suffix]
-                runs[run_key(name, case_name, feedback)] = simulate(
-                    plant,
-                    controller,
-                    [0.0, 0.0, case.r0, 0.0],
-                    case.duration,
-                    reference=case.reference,
-                    noise=case.noise,
-                    saturation=p.rated_voltage,
-                    seed=case.seed,
-                )
+                runs[run_key(name, case_name, feedback)] = benchmark.run_on(case, plant, controller)
             key = f"{name}_{feedback}"
             step_run = runs[run_key(name, E15_CASES[0], feedback)]
             s = step_metrics(
