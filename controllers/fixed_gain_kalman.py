@@ -88,10 +88,12 @@ class FixedGainKalman(MultiRateEstimator):
         # the next product is written into the spare working vector, then the two swap
         self._spare = WorkingVector(layout)
         self._last_phase = self._model.r_period_steps - 1
-        self._tables = self._fused_tables()
+        self._tables, self._correction_gains = self._fused_tables()
         self.reset(self._x_lin if x0 is None else x0)
 
-    def _fused_tables(self) -> dict[TableKey, NDArray[np.float64]]:
+    def _fused_tables(
+        self,
+    ) -> tuple[dict[TableKey, NDArray[np.float64]], dict[TableKey, NDArray[np.float64]]]:
         """One matrix per case of a period, prediction and correction fused.
 
         Each maps the working vector ``v = [z, u, y_theta, y_r, 1]`` to the next ``z`` and,
@@ -99,10 +101,14 @@ class FixedGainKalman(MultiRateEstimator):
         With gain G and readings H: ``z+ = (I - G H)(Phi z + Gamma u + offset) + G y``;
         without prediction (the first update after a reset) ``z+ = (I - G H) z + G y``;
         with no reading G is zero.
+
+        Also, for each predicting case, the matrix ``(I - G H) E`` (n x 4) that carries a
+        prediction correction (:meth:`set_prediction_correction`) of the physical states
+        ``E delta`` into ``z+``.
         """
         m, L = self._model, self._layout
         eye = np.eye(L.n)
-        tables = {}
+        tables, correction_gains = {}, {}
         for phase, gains in enumerate(self._steady.gains):
             for has_theta in (True, False):
                 for has_r in (True, False) if phase == 0 else (False,):  # r restarts phase 0
@@ -113,15 +119,17 @@ class FixedGainKalman(MultiRateEstimator):
                     for predict in (True, False):
                         W = np.zeros((L.rows, L.width))
                         W[L.z, L.y] = G
+                        key = TableKey(predict, phase, has_theta, has_r)
                         if predict:
+                            correction_gains[key] = I_GH[:, :N_STATES].copy()
                             W[L.z, L.z] = I_GH @ m.Phi
                             W[L.z, L.u] = I_GH @ m.Gamma
                             W[L.z, L.one] = I_GH @ self._offset
                         else:
                             W[L.z, L.z] = I_GH
                         W[L.readout_row] = self._readout_gain @ W[L.x]
-                        tables[TableKey(predict, phase, has_theta, has_r)] = W
-        return tables
+                        tables[key] = W
+        return tables, correction_gains
 
     def fused_table(self, key: TableKey) -> NDArray[np.float64]:
         """Return (a copy of) the matrix of one case of a period.
@@ -235,6 +243,12 @@ class FixedGainKalman(MultiRateEstimator):
         v[self._i_theta] = y_theta if has_theta else 0.0
         v[self._i_r] = y_r if has_r else 0.0
         # a TableKey is a tuple: the plain tuple finds it, without building a named one
-        W = self._tables[predict, phase, has_theta, has_r]
-        np.dot(W, v, out=self._spare.out)  # into a buffer: a third of `@`'s overhead
+        key = (predict, phase, has_theta, has_r)
+        correction = self._correction if predict else None
+        if correction is not None:  # from the estimate the period starts from
+            delta = correction(self._current.x.copy(), u_prev)
+        np.dot(self._tables[key], v, out=self._spare.out)  # into a buffer: a third of `@`'s
         self._current, self._spare = self._spare, self._current
+        if correction is not None:  # added to the prediction, so corrected by the readings
+            self._current.z += self._correction_gains[key] @ delta
+            self._set_readout_slot()

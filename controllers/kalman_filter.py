@@ -113,7 +113,11 @@ class MultiRateKalman(MultiRateEstimator):
         predict, self._predict_next = self._predict_next, True
         m, z = self._model, self._current.z
         if predict:
+            correction = self._correction
+            delta = None if correction is None else correction(z[:N_STATES].copy(), u_prev)
             z[:] = m.Phi @ z + m.Gamma * u_prev + self._offset
+            if delta is not None:
+                z[:N_STATES] += delta
             self._P = predict_covariance(m, self._P)
         rows = reading_rows(y_theta is not None, y_r is not None)
         if rows:

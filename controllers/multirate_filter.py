@@ -13,6 +13,7 @@ operating point, the affine offset, the shift-register augmentation, the working
 """
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -151,6 +152,10 @@ class WorkingVector:
         self.x = self.vector[layout.x]
 
 
+#: What a linear prediction misses over one period: ``(x_hat, u) -> delta``, SI units.
+PredictionCorrection = Callable[[NDArray[np.float64], float], NDArray[np.float64]]
+
+
 class MultiRateEstimator(ABC):
     """Base of the rig's Kalman filters: encoder every period, delayed ultrasonic.
 
@@ -227,6 +232,7 @@ class MultiRateEstimator(ABC):
         self._offset = z_lin - m.Phi @ z_lin - m.Gamma * self._u_lin
         self._current = WorkingVector(self._layout)
         self._readout_gain = np.zeros(N_STATES)
+        self._correction: PredictionCorrection | None = None
         self._predict_next = False
 
     @property
@@ -287,6 +293,21 @@ class MultiRateEstimator(ABC):
         """
         self._readout_gain = finite_array(gain, "gain", (N_STATES,))
         self._set_readout_slot()
+
+    def set_prediction_correction(self, correction: PredictionCorrection | None) -> None:
+        """Add, to every prediction, what the linear model misses (an extended prediction).
+
+        Each prediction then adds ``correction(x_hat, u_prev)``, the state increment over
+        one period of the nonlinear model less the linear one's, evaluated at the estimate
+        the period starts from. The gains stay the linear model's (a constant-gain
+        extended Kalman filter). ``None`` removes it.
+
+        Parameters
+        ----------
+        correction : callable or None
+            ``(x_hat, u) -> delta``, shapes (4,) and (4,), SI units.
+        """
+        self._correction = correction
 
     def _set_readout_slot(self) -> None:
         current = self._current

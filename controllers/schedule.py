@@ -185,8 +185,6 @@ class ScheduledLqr(Controller):
         self._band = positive_scalar(integral_band, "integral_band")
         self._dt = schedule.dt
         self._setpoints: dict[RestToRest, list[tuple[float, float, float, float]]] = {}
-        self._last_setpoint = math.nan  # the setpoint the gains below were looked up at
-        self._gains = schedule.at(schedule.table.r[0])
         self.reset(np.zeros(N_STATES))
 
     @property
@@ -208,6 +206,10 @@ class ScheduledLqr(Controller):
     def reset(self, x0: ArrayLike) -> None:
         """Rest at the ball position of ``x0`` and empty the integrator."""
         self._planner.reset(float(state_vector(x0, "x0")[I_R]))
+        self._move: RestToRest | None = None
+        self._move_setpoints: list[tuple[float, float, float, float]] = []
+        self._last_setpoint = math.nan  # the setpoint the gains below were looked up at
+        self._gains = self._schedule.at(self._planner.goal)
         self._z = 0.0
         self._since_reading = 0  # periods since the last ultrasonic reading
         self._limited_direction = 0.0
@@ -220,7 +222,9 @@ class ScheduledLqr(Controller):
         move, k = self._planner.advance(r_ref)
         at_rest = True
         if move is not None:
-            states = self.setpoints(move)
+            if move is not self._move:  # the move under way is looked up once
+                self._move, self._move_setpoints = move, self.setpoints(move)
+            states = self._move_setpoints
             if k < len(states):
                 theta_s, theta_dot_s, r_s, v_s = states[k]
                 at_rest = False

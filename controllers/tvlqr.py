@@ -18,6 +18,7 @@ A reference that moves by less than the planner's threshold per period (a slow s
 not planned for: the controller regulates at it directly.
 """
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -258,6 +259,7 @@ class TimeVaryingLqr(Controller):
         self._schedule = schedule
         self._planner = planner
         self._plans: dict[RestToRest, TrackingPlan] = {}
+        self.reset(np.zeros(N_STATES))
 
     @property
     def schedule(self) -> GainSchedule:
@@ -280,7 +282,7 @@ class TimeVaryingLqr(Controller):
         schedule, dt = self._schedule, self._schedule.dt
         steps = int(np.ceil(move.duration / dt)) + 1
         r_planned = move.derivatives(dt * np.arange(steps))[:, 0]
-        trims = [schedule.table.at(r)[0] for r in r_planned]
+        trims = np.interp(r_planned, schedule.table.r, schedule.table.u0)
         x, u, A, B = nominal_trajectory(move, self._dynamics, trims, dt)
         _, A_end, B_end = schedule.table.at(move.r_to)
         P_end = design_dlqr(A_end, B_end, schedule.q, schedule.rho, dt).P
@@ -290,6 +292,11 @@ class TimeVaryingLqr(Controller):
     def reset(self, x0: ArrayLike) -> None:
         """Rest at the ball position of ``x0``: no move under way; the plans are kept."""
         self._planner.reset(float(state_vector(x0, "x0")[I_R]))
+        # what the last period used, kept so a period like the one before looks nothing up
+        self._move: RestToRest | None = None
+        self._move_plan: TrackingPlan | None = None
+        self._regulated_at = math.nan
+        self._regulation = self._schedule.at(self._planner.goal)
 
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """Follow the move under way, or start one for a new step, or regulate, V."""
@@ -298,12 +305,16 @@ class TimeVaryingLqr(Controller):
         x = state_vector(observation.state, "state")
         move, k = self._planner.advance(r_ref)
         if move is not None:
-            plan = self.plan(move)
+            if move is not self._move:
+                self._move, self._move_plan = move, self.plan(move)
+            plan = self._move_plan
             if k < len(plan.u):
                 return float(plan.u[k] - plan.K[k] @ (x - plan.x[k]))
             self._planner.finish()
         goal = self._planner.goal
-        u0, K, _ = self._schedule.at(goal)
+        if goal != self._regulated_at:
+            self._regulation, self._regulated_at = self._schedule.at(goal), goal
+        u0, K, _ = self._regulation
         deviation = x.tolist()
         deviation[I_R] -= goal
         return u0 - sum(g * d for g, d in zip(K, deviation, strict=True))

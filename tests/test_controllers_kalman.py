@@ -356,3 +356,37 @@ def test_bad_readings_and_unobservable_model_raise(cls):
     assert kf.x_hat[0] != 0.0
     with pytest.raises(DesignError, match=r"\(A, C\) with y = \[theta, r\] is not observable"):
         cls(np.zeros((4, 4)), PUBLISHED_B, DT, PUBLISHED_SW, VAR_THETA, VAR_R)
+
+
+def _residual(x, u):
+    """A made-up nonlinear residual (a sin-like ball acceleration) for the filters below."""
+    delta = np.zeros(4)
+    delta[3] = 1e-3 * DT * (np.sin(x[0]) - x[0] + 0.05 * u)
+    delta[2] = 0.5 * DT * delta[3]
+    return delta
+
+
+def test_an_extended_prediction_is_the_same_in_both_filters():
+    """The correction enters the prediction: the fixed-gain filter still equals the full one."""
+    states, volts, y_theta, y_r = _simulate(np.random.default_rng(5), 3_000, lambda t: 0.1)
+    estimates = []
+    for cls in FILTERS:
+        kf = cls(*COMMON, PERIOD, DELAY)
+        kf.set_prediction_correction(_residual)
+        estimates.append(_filter(kf, volts, y_theta, y_r)[0])
+    np.testing.assert_allclose(estimates[1], estimates[0], rtol=1e-6, atol=1e-9)
+    plain = _filter(FixedGainKalman(*COMMON, PERIOD, DELAY), volts, y_theta, y_r)[0]
+    assert np.abs(estimates[1] - plain).max() > 1e-6  # the correction did change them
+
+
+def test_an_extended_prediction_moves_a_prediction_by_its_delta():
+    """With no reading, a predicting period lands exactly delta past the linear prediction."""
+    delta = np.array([1e-4, 2e-3, -3e-4, 4e-3])
+    for cls in FILTERS:
+        plain, extended = cls(*COMMON), cls(*COMMON)
+        extended.set_prediction_correction(lambda x, u: delta)
+        for kf in (plain, extended):
+            kf.reset([0.1, 0.0, 0.4, 0.0])
+            kf.update(0.0, None, None)  # the first update only corrects
+            kf.update(0.5, None, None)
+        np.testing.assert_allclose(extended.x_hat - plain.x_hat, delta, rtol=1e-9, atol=1e-15)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from controllers import DesignError, Observation, OnEstimate, design_dlqr
+from controllers.extended import ModelResidual
 from controllers.schedule import GainSchedule, ScheduledLqr, TrimTable
 from controllers.trajectory import RestToRest, StepPlanner
 from controllers.tvlqr import DynamicsMap, nominal_trajectory, time_varying_gains
@@ -179,3 +180,34 @@ def test_on_estimate_feeds_the_estimate_to_the_law():
     assert u == 1.5 and estimator.steps == [(0.7, 0.01, None)]
     assert seen == [("reset", [0.0, 0.0, 0.5, 0.0]), [0.1, 0.2, 0.3, 0.4]]
     np.testing.assert_array_equal(controller.estimate(), estimator.x_hat)
+
+
+def _sin_model(c=0.21, a=9.0, b=53.0):
+    theta, r = np.linspace(-1.4, 1.4, 29), np.linspace(0.1, 0.9, 5)
+    th, _ = np.meshgrid(theta, r, indexing="ij")
+    f0 = np.zeros((29, 5, 4))
+    f0[..., 3] = -c * np.sin(th)
+    Am = np.zeros((29, 5, 4, 4))
+    Am[..., 0, 1] = Am[..., 2, 3] = 1.0
+    Am[..., 1, 1] = -a
+    Am[..., 3, 0] = -c * np.cos(th)
+    Bm = np.zeros((29, 5, 4))
+    Bm[..., 1] = b
+    return DynamicsMap(theta=theta, r=r, f0=f0, A=Am, B=Bm)
+
+
+def test_the_model_residual_is_what_the_linearization_misses():
+    c, a, b = 0.21, 9.0, 53.0
+    linear_A = np.array([[0, 1, 0, 0], [0, -a, 0, 0], [0, 0, 0, 1], [-c, 0, 0, 0]], float)
+    linear_B = np.array([0.0, b, 0.0, 0.0])
+    residual = ModelResidual(_sin_model(c, a, b), linear_A, linear_B, np.zeros(4), 0.0, DT)
+    x = np.array([1.0, 0.3, 0.5, 0.1])
+    # the map's accelerations, interpolated: -c sin(theta) and -a theta_dot + b u
+    np.testing.assert_allclose(
+        residual.accelerations(x, 0.7), [-a * 0.3 + b * 0.7, -c * np.sin(1.0)], atol=1e-4
+    )
+    missed = -c * np.sin(1.0) + c * 1.0  # the ball's; the gear's is linear
+    np.testing.assert_allclose(
+        residual(x, 0.7), [0.0, 0.0, 0.5 * DT * DT * missed, DT * missed], atol=1e-8
+    )
+    np.testing.assert_allclose(residual(np.zeros(4), 0.0), 0.0, atol=1e-12)  # at the point

@@ -45,6 +45,19 @@ def test_e15_every_new_controller_beats_the_reports_lqr(quick_study):
             assert run_metrics(run).bounded, (name, feedback)
 
 
+@pytest.mark.xdist_group("study")
+def test_e15_on_the_kalman_estimate_the_new_controllers_settle_as_on_the_true_state(quick_study):
+    """1 % motor noise, the rig's sensors, the extended fixed-gain filter."""
+    study = quick_study / "runs" / "study"
+    errors = {}
+    for name in NEW:
+        state, _ = _step(study, name, "state")
+        output, m = _step(study, name, "output")
+        assert output.settling_time <= 1.3 * state.settling_time, name
+        errors[name] = abs(m.ss_error)
+    assert min(errors.values()) <= 2e-3, errors  # the best: 2 mm over the last 2 s
+
+
 @pytest.mark.parametrize("name", NEW)
 def test_every_new_controller_stays_bounded_on_the_sine(name, params):
     score = benchmark.run_case(name, None, params, "sine+noise")

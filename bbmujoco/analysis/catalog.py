@@ -15,11 +15,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
+from bbmujoco.analysis.model_map import ModelTables
 from bbmujoco.analysis.operating_point import linearize
 from bbmujoco.errors import UserError
 from bbmujoco.simulation.plant import Plant
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
-from controllers import Controller, OnEstimate
+from controllers import Controller, MultiRateEstimator, OnEstimate
 
 if TYPE_CHECKING:
     from controllers.mpc import LinearMpc
@@ -84,10 +85,35 @@ def build(
     if name in ("lqr", "lqg"):
         d = design(plant, r_lin, FINAL_Q, FINAL_RHO)
         return d.lqg(plant.params) if estimator == "kalman" else d.state_feedback()
-    inner = {"tvlqr": tvlqr, "scheduled": scheduled, "mpc": mpc}[name](plant, TRACKING)
+    s = TRACKING
+    tables = ModelTables(plant, s.r_grid, s.theta_grid)
+    if name == "tvlqr":
+        inner: Controller = tvlqr(plant, tables, s)
+    elif name == "scheduled":
+        inner = scheduled(plant, tables, s)
+    else:
+        inner = mpc(plant, s)
     if estimator == "true":
         return inner
-    return OnEstimate(inner, design(plant, r_lin).estimator(plant.params))
+    return OnEstimate(inner, extended_estimator(plant, tables, r_lin))
+
+
+def extended_estimator(plant: Plant, tables: ModelTables, r_lin: float) -> MultiRateEstimator:
+    """The rig's fixed-gain Kalman filter at ``r_lin`` with an extended prediction.
+
+    Its gains are the report's filter's; its prediction adds what the linearization at
+    ``r_lin`` misses of the plant's dynamics map (:class:`~controllers.extended.ModelResidual`),
+    so the estimate does not drift during a fast move far from the linearization.
+    """
+    from controllers.extended import ModelResidual
+
+    d = design(plant, r_lin)
+    estimator = d.estimator(plant.params)
+    lin = d.lin
+    estimator.set_prediction_correction(
+        ModelResidual(tables.dynamics, lin.A, lin.B, lin.x0, lin.u0, d.sensors.control_period)
+    )
+    return estimator
 
 
 @dataclass(frozen=True)
@@ -151,29 +177,26 @@ class TrackingDesign:
 TRACKING = TrackingDesign()
 
 
-def tvlqr(plant: Plant, s: TrackingDesign) -> TimeVaryingLqr:
+def tvlqr(plant: Plant, tables: ModelTables, s: TrackingDesign) -> TimeVaryingLqr:
     """Time-varying LQR along planned moves, on ``plant``'s dynamics map and trims."""
-    from bbmujoco.analysis.model_map import dynamics_map, trim_table
     from controllers.schedule import GainSchedule
     from controllers.trajectory import StepPlanner
     from controllers.tvlqr import TimeVaryingLqr
 
     p = plant.params
-    table = trim_table(plant, s.r_grid)
-    dynamics = dynamics_map(plant, s.theta_grid, s.r_grid, float(np.mean(table.u0)))
     planner = StepPlanner(s.plan_acceleration * p.max_ball_acceleration, s.ramp, s.step_threshold)
-    return TimeVaryingLqr(dynamics, GainSchedule(table, s.tvlqr_q, s.rho, CONTROL_PERIOD), planner)
+    schedule = GainSchedule(tables.trims, s.tvlqr_q, s.rho, CONTROL_PERIOD)
+    return TimeVaryingLqr(tables.dynamics, schedule, planner)
 
 
-def scheduled(plant: Plant, s: TrackingDesign) -> ScheduledLqr:
+def scheduled(plant: Plant, tables: ModelTables, s: TrackingDesign) -> ScheduledLqr:
     """Gain-scheduled LQR with integral action on ``plant``'s trims."""
-    from bbmujoco.analysis.model_map import trim_table
     from controllers.schedule import GainSchedule, ScheduledLqr
     from controllers.trajectory import StepPlanner
 
     p = plant.params
     schedule = GainSchedule(
-        trim_table(plant, s.r_grid), s.scheduled_q, s.rho, CONTROL_PERIOD, q_integral=s.q_integral
+        tables.trims, s.scheduled_q, s.rho, CONTROL_PERIOD, q_integral=s.q_integral
     )
     planner = StepPlanner(
         s.setpoint_acceleration * p.max_ball_acceleration, s.ramp, s.step_threshold
@@ -215,8 +238,9 @@ def describe(name: str, plant: Plant) -> dict:
     over the grid. ``mpc``: its rate, horizon, constraints and the LQR law it is built on.
     """
     s, p = TRACKING, plant.params
+    tables = ModelTables(plant, s.r_grid, s.theta_grid)
     if name == "tvlqr":
-        controller = tvlqr(plant, s)
+        controller = tvlqr(plant, tables, s)
         plan = controller.plan(controller.planner.move(*SHOWN_MOVE))
         middle = len(plan.u) // 2
         return {
@@ -235,7 +259,7 @@ def describe(name: str, plant: Plant) -> dict:
             },
         }
     if name == "scheduled":
-        return {"schedule": _schedule_doc(scheduled(plant, s).schedule)}
+        return {"schedule": _schedule_doc(scheduled(plant, tables, s).schedule)}
     if name == "mpc":
         controller = mpc(plant, s)
         return {

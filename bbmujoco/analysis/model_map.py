@@ -9,18 +9,27 @@ state mapping. They are computed once per controller design and kept in the cont
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bbmujoco.analysis.operating_point import linearize
 from bbmujoco.simulation.plant import Plant
-from controllers.schedule import TrimTable
-from controllers.tvlqr import DynamicsMap
+
+if TYPE_CHECKING:
+    from controllers.schedule import TrimTable
+    from controllers.tvlqr import DynamicsMap
+
+# the tables' classes are imported where they are built: their spline imports would cost
+# every command a second (the catalog, which the command line imports, imports this)
 
 
 def trim_table(plant: Plant, r: Sequence[float]) -> TrimTable:
     """Trim and linearize ``plant`` at each ball position ``r`` (m)."""
+    from controllers.schedule import TrimTable
+
     lins = [linearize(plant, float(ri)) for ri in r]
     return TrimTable(
         r=np.array([lin.r for lin in lins]),
@@ -47,6 +56,8 @@ def dynamics_map(
         Voltage the Jacobians are taken at (a typical trim), V; the model is affine in the
         voltage, so ``f0 + B u`` gives the derivative at any other.
     """
+    from controllers.tvlqr import DynamicsMap
+
     theta, r = np.asarray(theta, dtype=float), np.asarray(r, dtype=float)
     f0 = np.empty((theta.size, r.size, 4))
     A = np.empty((theta.size, r.size, 4, 4))
@@ -58,3 +69,31 @@ def dynamics_map(
             A_ij, B_ij = plant.jacobian(x, voltage)
             A[i, j], B[i, j] = A_ij, B_ij[:, 0]
     return DynamicsMap(theta=theta, r=r, f0=f0, A=A, B=B)
+
+
+class ModelTables:
+    """A plant's trim table and dynamics map for one grid, each computed on first use.
+
+    Parameters
+    ----------
+    plant : Plant
+        The model.
+    r : sequence of float
+        Ball positions of both tables, m.
+    theta : sequence of float
+        Gear angles of the dynamics map, rad.
+    """
+
+    def __init__(self, plant: Plant, r: Sequence[float], theta: Sequence[float]) -> None:
+        self._plant, self._r, self._theta = plant, tuple(r), tuple(theta)
+
+    @functools.cached_property
+    def trims(self) -> TrimTable:
+        """The trims and linearizations at the ball positions."""
+        return trim_table(self._plant, self._r)
+
+    @functools.cached_property
+    def dynamics(self) -> DynamicsMap:
+        """The dynamics over the grid, Jacobians at the mean trim voltage."""
+        voltage = float(np.mean(self.trims.u0))
+        return dynamics_map(self._plant, self._theta, self._r, voltage)
