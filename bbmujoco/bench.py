@@ -13,15 +13,17 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
+from bbmujoco.analysis import benchmark, catalog
 from bbmujoco.analysis.covariance import monte_carlo
 from bbmujoco.analysis.design import design
 from bbmujoco.analysis.operating_point import trim
 from bbmujoco.errors import RenderUnavailable
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.batch import make_batch
-from bbmujoco.simulation.loop import simulate
+from bbmujoco.simulation.loop import SAMPLE_PERIOD, simulate
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.mujoco_plant import MujocoPlant
+from bbmujoco.simulation.plant import steps_per
 from bbmujoco.simulation.reference import Reference
 
 
@@ -109,11 +111,28 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
     rates["render_fps"] = _render_fps(p, 30 if quick else 120)
+    rates.update(_mpc_solve_ms(p, "step-0.5-0.3" if quick else "step-0.2-0.8"))
+    # one control period's physics at the bare rate, and an MPC solve on top of it
+    rates["physics_ms_per_period"] = (
+        1e3 * steps_per(SAMPLE_PERIOD, plant.timestep) / rates["mj_step_per_s"]
+    )
+    rates["mpc_p99_and_physics_over_period"] = (
+        rates["mpc_solve_ms_p99"] + rates["physics_ms_per_period"]
+    ) / (1e3 * SAMPLE_PERIOD)
     rates["real_time_factor"] = rates["closed_loop_steps_per_s"] * plant.timestep
     rates["closed_loop_over_mj_step"] = rates["closed_loop_steps_per_s"] / rates["mj_step_per_s"]
     rates["batch_over_mj_step"] = rates["batch_steps_per_s"] / rates["mj_step_per_s"]
     rates["callback_over_native"] = rates["callback_motor_steps_per_s"] / rates["mj_step_per_s"]
     return rates
+
+
+def _mpc_solve_ms(p: BallBeamParams, case_name: str) -> dict[str, float]:
+    """Median and 99th percentile of the MPC's OSQP solves over a benchmark case, ms."""
+    plant = make_plant("mujoco", p)
+    mpc = catalog.build("mpc", plant, "true")
+    benchmark.run_on(benchmark.CASES[case_name], plant, mpc)
+    median, p99 = np.percentile(1e3 * mpc.solve_times, [50.0, 99.0])
+    return {"mpc_solve_ms_median": float(median), "mpc_solve_ms_p99": float(p99)}
 
 
 def _render_fps(p: BallBeamParams, frames: int) -> float:

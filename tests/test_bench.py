@@ -5,6 +5,8 @@ import os
 import subprocess
 import sys
 
+from bbmujoco.simulation.loop import SAMPLE_PERIOD
+
 
 def test_bench_quick_json():
     res = subprocess.run(
@@ -23,6 +25,9 @@ def test_bench_quick_json():
         "ode_steps_per_s",
         "render_fps",
         "real_time_factor",
+        "mpc_solve_ms_median",
+        "mpc_solve_ms_p99",
+        "physics_ms_per_period",
     )
     assert all(rates[k] > 0 for k in keys)
     # what the physics allows, whatever the machine: the closed loop and the callback motor
@@ -33,4 +38,8 @@ def test_bench_quick_json():
     assert 0 < rates["closed_loop_over_mj_step"] < 1.5
     assert 0 < rates["callback_over_native"] < 1.5
     assert 0 < rates["batch_over_mj_step"] < (os.cpu_count() or 1) + 0.5
+    # the two parts of the MPC's budget are added up as they were measured
+    total = rates["mpc_solve_ms_p99"] + rates["physics_ms_per_period"]
+    assert abs(rates["mpc_p99_and_physics_over_period"] - total / (1e3 * SAMPLE_PERIOD)) < 1e-12
+    assert rates["mpc_solve_ms_median"] <= rates["mpc_solve_ms_p99"]
     assert rates["real_time_factor"] > 1  # 100 Hz control on 1 kHz physics, faster than life
