@@ -126,18 +126,7 @@ def test_the_scheduled_law_holds_the_trim_at_rest_and_stops_integrating_at_the_l
 def test_nominal_trajectory_inverts_a_known_model():
     """On r_dd = -c sin(theta), theta_dd = -a theta_dot + b u the inversion is exact."""
     c, a, b = 0.21, 9.0, 53.0
-    theta = np.linspace(-1.4, 1.4, 29)
-    r = np.linspace(0.1, 0.9, 5)
-    th, _ = np.meshgrid(theta, r, indexing="ij")
-    f0 = np.zeros((29, 5, 4))
-    f0[..., 3] = -c * np.sin(th)
-    Am = np.zeros((29, 5, 4, 4))
-    Am[..., 0, 1] = Am[..., 2, 3] = 1.0
-    Am[..., 1, 1] = -a
-    Am[..., 3, 0] = -c * np.cos(th)
-    Bm = np.zeros((29, 5, 4))
-    Bm[..., 1] = b
-    dynamics = DynamicsMap(theta=theta, r=r, f0=f0, A=Am, B=Bm)
+    dynamics = _sin_model(c, a, b)
     move = RestToRest(0.2, 0.8, 0.18, 0.5)
     steps = int(move.duration / DT) + 1
     x, u, _, _ = nominal_trajectory(move, dynamics, np.zeros(steps), DT)
