@@ -2,7 +2,8 @@
 
 Every figure is measured in the same run on the same machine, so the ratios are what
 matters: the closed loop against bare stepping in C (what the controller, the sensors and
-the logging cost), the batch against bare stepping (what the second core brings).
+the logging cost), the batch against bare stepping (what the second core brings), the
+Gymnasium environment against the closed loop (the same run, one ``step`` per period).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.mujoco_plant import MujocoPlant
 from bbmujoco.simulation.plant import steps_per
 from bbmujoco.simulation.reference import Reference
+from controllers import Controller
 
 
 def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, float]:
@@ -77,6 +79,10 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         )
         return nstep
 
+    works = {"closed_loop_steps_per_s": closed_loop}
+    env_loop = _env_loop(p, lqg, seconds)
+    if env_loop is not None:  # the gym extra is installed
+        works["env_steps_per_s"] = env_loop
     batch = make_batch("mujoco", p, 16 if quick else 64)
 
     def batched() -> int:
@@ -88,7 +94,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
             # the closed loop's own plant: the same mjData, so layout luck is shared
             "mj_step_per_s": _bare(plant, nstep),
             "callback_motor_steps_per_s": _bare(MujocoPlant(p, motor="callback"), nstep),
-            "closed_loop_steps_per_s": closed_loop,
+            **works,
             "batch_steps_per_s": batched,
         },
         rounds=5,
@@ -110,7 +116,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         return round(ode_seconds / ode.timestep)
 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
-    rates["render_fps"] = _render_fps(p, 30 if quick else 120)
+    rates.update(_render_fps(p, 30 if quick else 120))
     rates.update(_mpc_solve_ms(p, "step-0.5-0.3" if quick else "step-0.2-0.8"))
     # one control period's physics at the bare rate, and an MPC solve on top of it
     rates["physics_ms_per_period"] = (
@@ -122,8 +128,51 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     rates["real_time_factor"] = rates["closed_loop_steps_per_s"] * plant.timestep
     rates["closed_loop_over_mj_step"] = rates["closed_loop_steps_per_s"] / rates["mj_step_per_s"]
     rates["batch_over_mj_step"] = rates["batch_steps_per_s"] / rates["mj_step_per_s"]
+    if "env_steps_per_s" in rates:  # time per control period: the env's over the loop's
+        rates["env_over_closed_loop_time"] = (
+            rates["closed_loop_steps_per_s"] / rates["env_steps_per_s"]
+        )
     rates["callback_over_native"] = rates["callback_motor_steps_per_s"] / rates["mj_step_per_s"]
     return rates
+
+
+def _env_loop(
+    p: BallBeamParams, controller: Controller, seconds: float
+) -> Callable[[], int] | None:
+    """The closed loop's run through the Gymnasium env, its controller as the policy.
+
+    The same machine (native motor), controller, reference, noise and seed as the closed
+    loop, made by ``gymnasium.make`` (with its wrappers, as a user makes it). None without
+    the ``gym`` extra.
+    """
+    try:
+        import gymnasium
+
+        from bbmujoco.envs import ENV_ID, ControllerPolicy
+    except ImportError:
+        return None
+    periods = round(seconds / SAMPLE_PERIOD)
+    env = gymnasium.make(
+        ENV_ID,
+        params=p,
+        motor="native",
+        r0=0.5,
+        reference=0.6,
+        noise=0.01,
+        max_episode_steps=periods,
+    )
+    policy = ControllerPolicy(controller, env)
+    step = env.step
+    nstep = periods * steps_per(SAMPLE_PERIOD, env.unwrapped.plant.timestep)
+
+    def work() -> int:
+        observation, info = env.reset(seed=1)
+        policy.reset(observation, info)
+        for _ in range(periods):
+            observation, _, _, _, info = step(policy(observation, info))
+        return nstep
+
+    return work
 
 
 def _mpc_solve_ms(p: BallBeamParams, case_name: str) -> dict[str, float]:
@@ -135,20 +184,32 @@ def _mpc_solve_ms(p: BallBeamParams, case_name: str) -> dict[str, float]:
     return {"mpc_solve_ms_median": float(median), "mpc_solve_ms_p99": float(p99)}
 
 
-def _render_fps(p: BallBeamParams, frames: int) -> float:
-    """Frames per second of the offscreen renderer at 640x480 (NaN without OpenGL)."""
+def _render_fps(p: BallBeamParams, frames: int) -> dict[str, float]:
+    """Frames per second of the offscreen renderer at 640x480, with the rig and without.
+
+    ``render_fps`` draws the rig as built (stand, motor, channel, sensor, ...),
+    ``render_fps_bare`` the machine without the rig's drawn-only geoms, measured in turn;
+    ``render_fps_ratio`` is the first over the second. NaN without OpenGL.
+    """
     from bbmujoco.rendering.replay import Replayer
 
+    nan = float("nan")
     try:
-        replayer = Replayer(p, width=640, height=480)
+        drawn = Replayer(p, width=640, height=480)
+        bare = Replayer(p, width=640, height=480, drawn=False)
     except RenderUnavailable:
-        return float("nan")
-    with replayer:
-        thetas = np.linspace(-0.3, 0.3, frames)
+        return {"render_fps": nan, "render_fps_bare": nan, "render_fps_ratio": nan}
+    thetas = np.linspace(-0.3, 0.3, frames)
 
-        def work() -> int:
+    def work(replayer: Replayer) -> Callable[[], int]:
+        def run() -> int:
             for th in thetas:
                 replayer.frame(th, 0.5, r_ref=0.5)
             return frames
 
-        return _best_rates({"render_fps": work}, rounds=2)["render_fps"]
+        return run
+
+    with drawn, bare:
+        rates = _best_rates({"render_fps": work(drawn), "render_fps_bare": work(bare)}, rounds=3)
+    rates["render_fps_ratio"] = rates["render_fps"] / rates["render_fps_bare"]
+    return rates

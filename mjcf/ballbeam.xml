@@ -23,6 +23,9 @@
       <equality solref="0.002 1" solimp="0.9999 0.9999 0.001"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>
+        <!-- The rig's look (channel walls, sensor, gear disc, pins): drawn only; a test
+             holds the physics equal with and without them. -->
+        <default class="rig"/>
       </default>
       <default class="contact">
         <geom contype="1" conaffinity="1" group="0" condim="3" friction="1 0 0"
@@ -32,22 +35,45 @@
   </default>
 
   <asset>
-    <material name="aluminium" rgba="0.75 0.77 0.8 1"/>
-    <material name="steel" rgba="0.55 0.57 0.6 1" specular="0.8" shininess="0.8"/>
+    <material name="aluminium" rgba="0.6 0.62 0.66 1" specular="0.4" shininess="0.5"/>
+    <material name="steel" rgba="0.3 0.32 0.36 1" specular="1" shininess="0.9"/>
     <material name="dark" rgba="0.15 0.15 0.17 1"/>
-    <material name="marker" rgba="0.9 0.2 0.15 0.8"/>
+    <material name="brass" rgba="0.82 0.64 0.3 1" specular="0.6" shininess="0.6"/>
+    <material name="sensor_board" rgba="0.1 0.32 0.62 1"/>
+    <material name="sensor_can" rgba="0.85 0.86 0.88 1" specular="0.6" shininess="0.5"/>
+    <material name="marker" rgba="0.95 0.15 0.1 1" emission="0.4"/>
   </asset>
 
   <worldbody>
-    <!-- Beam: 1 m aluminium tube hinged at its left end; the ball's centre path (z = 0 in
-         the beam frame) runs through the pivot, so the top surface is one ball radius below. -->
+    <!-- Beam: 1 m aluminium channel hinged at its left end; the ball's centre path (z = 0 in
+         the beam frame) runs through the pivot, so the channel's floor (the contact surface)
+         is one ball radius below, and its walls rise to just below the ball's centre. -->
     <body name="beam" childclass="ballbeam">
       <joint name="beam_hinge"/>
       <inertial pos="0.5 0 0" mass="0.301" diaginertia="1e-08 0.02475 0.02475"/>
       <geom name="beam_surface" class="contact" type="box" size="0.5 0.0127 0.00635"
             pos="0.5 0 -0.02135" material="aluminium"/>
-      <geom name="pivot" class="visual" type="cylinder" size="0.012 0.02" pos="0 0 -0.02135"
+      <geom name="channel_front" class="rig" type="box" size="0.5 0.002 0.01035"
+            pos="0.5 -0.0147 -0.01735" material="aluminium"/>
+      <geom name="channel_back" class="rig" type="box" size="0.5 0.002 0.01035"
+            pos="0.5 0.0147 -0.01735" material="aluminium"/>
+      <geom name="channel_end" class="rig" type="box" size="0.002 0.0167 0.01035"
+            pos="-0.002 0 -0.01735" material="aluminium"/>
+      <!-- Axle of the pivot, on the hinge line, into the stand's bearing behind the beam. -->
+      <geom name="pivot" class="visual" type="cylinder" size="0.008 0.0075" pos="0 0.0245 0"
             zaxis="0 1 0" material="dark"/>
+      <!-- Clevis at the free end, where the lever's top pin joins the beam. -->
+      <geom name="beam_end" class="rig" type="box" size="0.01 0.0037 0.01785"
+            pos="0.998 0.02035 -0.00985" material="aluminium"/>
+      <!-- Ultrasonic sensor at the pivot end, its two transducers aiming along the beam. -->
+      <geom name="sensor_mount" class="rig" type="box" size="0.0135 0.0127 0.00635"
+            pos="-0.0175 0 -0.02135" material="aluminium"/>
+      <geom name="sensor_board" class="rig" type="box" size="0.002 0.023 0.011"
+            pos="-0.031 0 0" material="sensor_board"/>
+      <geom name="sensor_tx" class="rig" type="cylinder" size="0.008 0.006"
+            pos="-0.023 -0.012 0" zaxis="1 0 0" material="sensor_can"/>
+      <geom name="sensor_rx" class="rig" type="cylinder" size="0.008 0.006"
+            pos="-0.023 0.012 0" zaxis="1 0 0" material="sensor_can"/>
     </body>
 
     <!-- Gear arm on the motor shaft, hinged below the beam's free end at (L - d, -A). The
@@ -55,16 +81,24 @@
     <body name="gear" childclass="ballbeam" pos="0.97 0 -0.2">
       <joint name="gear_hinge" armature="1.3184e-05"/>
       <inertial pos="0.015 0 0" mass="0.009020156" diaginertia="1e-08 0.0020006765149 0.0020006765149"/>
-      <geom name="gear_arm" class="visual" type="capsule" size="0.005" fromto="0 0 0 0.03 0 0"
+      <!-- The gear: a brass disc behind the linkage's plane, its arm in front, the hub on
+           the gearbox's output shaft. -->
+      <geom name="gear_arm" class="visual" type="capsule" size="0.005" fromto="0 0.04 0 0.03 0.04 0"
             material="dark"/>
-      <geom name="motor_housing" class="visual" type="cylinder" size="0.011 0.02" pos="0 0.03 0"
+      <geom name="gear_disc" class="rig" type="cylinder" size="0.042 0.003" pos="0 0.046 0"
+            zaxis="0 1 0" material="brass"/>
+      <geom name="gear_hub" class="visual" type="cylinder" size="0.009 0.008" pos="0 0.052 0"
             zaxis="0 1 0" material="dark"/>
-      <!-- Lever: a 0.2 m rod from the gear tip to the beam's free end. -->
+      <!-- Lever: a 0.2 m rod from the gear tip to the beam's free end, a pin at each end. -->
       <body name="lever" pos="0.03 0 0">
         <joint name="lever_hinge"/>
         <inertial pos="0 0 0.1" mass="0.060134" diaginertia="0.000200452 0.000200452 1e-08"/>
-        <geom name="lever_rod" class="visual" type="capsule" size="0.004" fromto="0 0 0 0 0 0.2"
-              material="aluminium"/>
+        <geom name="lever_rod" class="visual" type="capsule" size="0.004"
+              fromto="0 0.03 0 0 0.03 0.2" material="aluminium"/>
+        <geom name="lever_pin_bottom" class="rig" type="cylinder" size="0.0035 0.01"
+              pos="0 0.034 0" zaxis="0 1 0" material="steel"/>
+        <geom name="lever_pin_top" class="rig" type="cylinder" size="0.0035 0.01"
+              pos="0 0.028 0.2" zaxis="0 1 0" material="steel"/>
       </body>
     </body>
 
@@ -78,11 +112,16 @@
       <geom name="ball" class="contact" type="sphere" size="0.015" material="steel"/>
     </body>
 
-    <!-- The report's "ball tracking point": where the controller wants the ball (set by the
-         simulation from the reference; purely visual). -->
-    <body name="reference_marker" mocap="true" pos="0.5 0 -0.03">
-      <geom name="reference_marker" class="visual" type="cylinder" size="0.008 0.004" zaxis="0 1 0"
-            material="marker" contype="0" conaffinity="0" group="2"/>
+    <!-- The report's "ball tracking point": where the controller wants the ball, a red band
+         across the channel's floor and walls (posed on the beam at r_ref by the replay;
+         purely visual). -->
+    <body name="reference_marker" mocap="true" pos="0.5 0 0">
+      <geom name="reference_marker" class="visual" type="box" size="0.003 0.0127 0.0006"
+            pos="0 0 -0.0144" material="marker"/>
+      <geom name="reference_marker_front" class="rig" type="box" size="0.0035 0.0028 0.01115"
+            pos="0 -0.0147 -0.01735" material="marker"/>
+      <geom name="reference_marker_back" class="rig" type="box" size="0.0035 0.0028 0.01115"
+            pos="0 0.0147 -0.01735" material="marker"/>
     </body>
   </worldbody>
 

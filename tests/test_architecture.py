@@ -23,19 +23,21 @@ LAYERS = {
     "bbmujoco.analysis": 3,
     "bbmujoco.rendering": 3,
     "bbmujoco.study": 4,
-    "bbmujoco.bench": 4,
-    "bbmujoco.cli": 5,
-    "bbmujoco.__main__": 6,
+    "bbmujoco.envs": 4,
+    "bbmujoco.examples": 5,  # examples/, installed as bbmujoco.examples: users of it all
+    "bbmujoco.bench": 5,
+    "bbmujoco.cli": 6,
+    "bbmujoco.__main__": 7,
 }
 
 
 def _modules() -> dict[str, Path]:
     found = {}
-    for package in (*PACKAGES, "mjcf"):
+    for package in (*PACKAGES, "mjcf", "examples"):
         for path in sorted((ROOT / package).rglob("*.py")):
             parts = list(path.relative_to(ROOT).with_suffix("").parts)
-            if parts[0] == "mjcf":
-                parts = ["bbmujoco", "mjcf", *parts[1:]]
+            if parts[0] in ("mjcf", "examples"):  # installed inside bbmujoco
+                parts = ["bbmujoco", *parts]
             if parts[-1] == "__init__":
                 parts.pop()
             found[".".join(parts)] = path

@@ -24,6 +24,7 @@ def test_bench_quick_json():
         "batch_steps_per_s",
         "ode_steps_per_s",
         "render_fps",
+        "render_fps_bare",
         "real_time_factor",
         "mpc_solve_ms_median",
         "mpc_solve_ms_p99",
@@ -43,3 +44,12 @@ def test_bench_quick_json():
     assert abs(rates["mpc_p99_and_physics_over_period"] - total / (1e3 * SAMPLE_PERIOD)) < 1e-12
     assert rates["mpc_solve_ms_median"] <= rates["mpc_solve_ms_p99"]
     assert rates["real_time_factor"] > 1  # 100 Hz control on 1 kHz physics, faster than life
+    # the env runs the closed loop's very run with more Python around it: an env that
+    # skipped physics would be several times faster (the claimed bound, 1.5, is measured
+    # on a quiet machine, not asserted on a loaded one)
+    assert rates["env_over_closed_loop_time"] == rates["closed_loop_steps_per_s"] / (
+        rates["env_steps_per_s"]
+    )
+    assert 0.7 < rates["env_over_closed_loop_time"] < 4.0
+    # the rig as built against the machine without it, measured side by side
+    assert rates["render_fps_ratio"] == rates["render_fps"] / rates["render_fps_bare"]

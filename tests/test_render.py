@@ -243,3 +243,64 @@ def test_malformed_run_files_are_refused(tmp_path, case, message):
         np.savez(path, **arrays)
     with pytest.raises(UserError, match=re.escape(message)):
         Run.load(path)
+
+
+def _near(frame, colour, tol=40):
+    return np.abs(frame.astype(int) - np.array(colour)).sum(axis=2) < tol
+
+
+def test_the_strip_charts_last_point_is_r_at_that_frame(params, closed_loop_run):
+    """On rendered frames, the chart's dot and trace end where the run's r is, within 1 px."""
+    from bbmujoco.rendering.replay import Video
+    from bbmujoco.rendering.run_chart import RUN_COLOURS
+    from bbmujoco.rendering.strip_chart import DOT
+
+    run = Run.load(closed_loop_run)
+    with Replayer(params, 640, 360) as rep:
+        video = Video(rep, [("", run)], fps=10)
+        for k in (15, 45):  # climbing towards 0.8 m, and settled
+            frame = video.frame(k)
+            panel = video.chart.panels[0]
+            top, left, height, width = panel.rect
+            r = float(np.interp(video.times[k], run.t, run.x[:, 2]))
+            expected = top + (panel.hi - r) / (panel.hi - panel.lo) * (height - 1)
+            last = left + width - 1
+            blue = _near(frame, RUN_COLOURS[0])
+            dot_rows = np.flatnonzero(blue[:, last + DOT])  # right of the plot: the dot alone
+            assert dot_rows.size == 2 * DOT + 1
+            assert abs(dot_rows.mean() - expected) <= 1.0, (k, dot_rows, expected)
+            trace_rows = np.flatnonzero(blue[top : top + height, last - DOT - 1]) + top
+            assert trace_rows.size and abs(trace_rows - expected).min() <= 1.0 + 2 * DOT
+
+
+def test_an_open_loop_run_shows_no_reference(params, tmp_path, closed_loop_run):
+    from bbmujoco.rendering.replay import Video
+    from bbmujoco.rendering.run_chart import REFERENCE_COLOUR, reference_of
+
+    out = tmp_path / "open.npz"
+    args = ["simulate", "--model", "ode", "--voltage", "0.6", "--duration", "1", "--out", str(out)]
+    assert main(args) == 0
+    open_loop, closed = Run.load(out), Run.load(closed_loop_run)
+    assert "r_ref" in open_loop.extra and reference_of(open_loop) is None
+    with Replayer(params, 640, 360) as rep:
+        shown = {}
+        for name, run in (("open", open_loop), ("closed", closed)):
+            video = Video(rep, [("", run)], fps=10)
+            labels = [text.split()[0] for _, text, _ in video.chart.legend(0.5)]
+            shown[name] = (labels, _near(video.frame(5), REFERENCE_COLOUR, 60).sum())
+    assert shown["open"][0] == ["r", "V"] and shown["closed"][0] == ["r_ref", "r", "V"]
+    assert shown["open"][1] == 0 < shown["closed"][1]  # neither marker nor trace in open loop
+
+
+def test_a_comparison_video_shows_both_runs(params, tmp_path, closed_loop_run):
+    from bbmujoco.rendering.replay import animate_runs
+
+    run = Run.load(closed_loop_run)
+    late = Run(t=run.t, x=run.x[::-1].copy(), u=run.u, extra=run.extra)
+    video = tmp_path / "both.mp4"
+    frames = animate_runs([("lqr", run), ("other", late)], video, params, fps=5, size=(640, 360))
+    got = iio.imread(video, index=None)
+    assert got.shape == (frames, 360, 640, 3) and frames == 30
+    # two rigs stacked on the left: the halves differ where the balls are
+    top, bottom = got[0, :180, :390].astype(int), got[0, 180:, :390].astype(int)
+    assert np.abs(top - bottom).mean() > 0.5

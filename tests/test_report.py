@@ -8,7 +8,7 @@ from published import PUBLISHED_U0
 from bbmujoco.analysis.catalog import BUILT_IN, default_estimator
 from bbmujoco.cli import main
 from bbmujoco.study.experiments import EXPERIMENTS
-from bbmujoco.study.report import measure_all
+from bbmujoco.study.report import PD_CASCADE, measure_all
 
 
 @pytest.mark.xdist_group("study")
@@ -61,15 +61,28 @@ def _tables(markdown: str) -> list[list[list[str]]]:
 @pytest.mark.xdist_group("study")
 def test_report_tables_are_valid_gfm(quick_study):
     report = (quick_study / "runs" / "study" / "report.md").read_text()
-    *tables, benchmark_table = _tables(report)
-    assert len(tables) == len(EXPERIMENTS)
+    *tables, slip_table, benchmark_table = _tables(report)
+    assert len(tables) == len(EXPERIMENTS)  # E17's is followed by its table of every experiment
+    assert slip_table[0] == [
+        "experiment",
+        "runs",
+        "largest |f_t|/f_n",
+        "in run",
+        "static / largest",
+    ]
+    slip_rows = {row[0]: row for row in slip_table[1:]}
+    assert {"E2", "E10", "E12", "E14", "E15", "E17"} <= set(slip_rows)
+    assert slip_rows["E17"][3] == "`noise_10pct`"  # the 10 % noise run needs the most friction
+    assert all(0 < float(row[2]) < 0.61 for row in slip_table[1:])  # no run slips on steel
     for rows in tables:
         header = rows[0]
         assert header == ["quantity", "published", "analytic", "MuJoCo"]
         assert all(len(row) == len(header) for row in rows), rows
-    # the tracking benchmark: one row per built-in controller, every cell filled
+    # the tracking benchmark: one row per built-in controller and the PD cascade of
+    # examples/, every cell filled
     assert [row[0] for row in benchmark_table[1:]] == [
-        f"{n} ({default_estimator(n)})" for n in BUILT_IN
+        *(f"{n} ({default_estimator(n)})" for n in BUILT_IN),
+        PD_CASCADE,
     ]
     assert all(len(row) == len(benchmark_table[0]) and all(row) for row in benchmark_table)
     cells = [cell for rows in tables for row in rows for cell in row]

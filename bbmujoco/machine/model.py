@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from bbmujoco.errors import ParameterError
-from bbmujoco.machine import engine_log
+from bbmujoco.machine import engine_log, rig
 from bbmujoco.machine import motor as motor_mod
 from bbmujoco.machine.params import BallBeamParams
 
@@ -26,7 +26,7 @@ SCENE_XML = MJCF_DIR / "scene.xml"
 
 engine_log.install()  # MuJoCo warns into our error path, never into MUJOCO_LOG.TXT
 
-BEAM_HALF_THICKNESS = 0.00635  # m, half of the 1/2 inch tube (visual and contact only)
+BEAM_HALF_THICKNESS = rig.BEAM_HALF_THICKNESS  # m, half of the channel floor (contact)
 MIN_INERTIA = 1e-8  # kg m^2, inertia about a rod's own axis (physically irrelevant)
 #: Softness of the ball contact and the loop closure: solref time constant in physics steps.
 SOLREF_STEPS = 2.0
@@ -39,6 +39,7 @@ def build_spec(
     scene: bool = False,
     motor: str = "callback",
     timestep: float = 0.001,
+    drawn: bool = True,
 ) -> mujoco.MjSpec:
     """Return the MjSpec of the machine (or the scene) with ``p`` applied.
 
@@ -52,6 +53,9 @@ def build_spec(
         Which motor actuator to use (see :mod:`bbmujoco.machine.motor`).
     timestep : float
         Physics step, s. The contact and loop-closure ``solref`` is two steps, at least 2 ms.
+    drawn : bool
+        Keep the rig's drawn-only geoms (class ``rig``, :mod:`bbmujoco.machine.rig`); without
+        them the machine looks as it did before the rig, with the same physics.
     """
     spec = mujoco.MjSpec.from_file(str(SCENE_XML if scene else MACHINE_XML))
     L, A, d, R = p.beam_length, p.lever_length, p.gear_length, p.ball_radius
@@ -66,7 +70,6 @@ def build_spec(
     surface = spec.geom("beam_surface")
     surface.size = [L / 2, surface.size[1], BEAM_HALF_THICKNESS]
     surface.pos = [L / 2, 0, -(R + BEAM_HALF_THICKNESS)]
-    spec.geom("pivot").pos = [0, 0, -(R + BEAM_HALF_THICKNESS)]
 
     gear = spec.body("gear")
     gear.pos = [L - d, 0, -A]
@@ -74,7 +77,6 @@ def build_spec(
     gear.ipos = [d / 2, 0, 0]
     i_cm = p.gear_inertia - p.gear_mass * (d / 2) ** 2
     gear.inertia = [MIN_INERTIA, i_cm, i_cm]
-    spec.geom("gear_arm").fromto = [0, 0, 0, d, 0, 0]
     spec.joint("gear_hinge").armature = p.motor_inertia
 
     lever = spec.body("lever")
@@ -83,7 +85,6 @@ def build_spec(
     lever.ipos = [0, 0, A / 2]
     i_cm = p.lever_inertia - p.lever_mass * (A / 2) ** 2
     lever.inertia = [i_cm, i_cm, MIN_INERTIA]
-    spec.geom("lever_rod").fromto = [0, 0, 0, 0, 0, A]
     loop = spec.equality("loop_closure")
     loop.data[:3] = [0, 0, A]
 
@@ -103,6 +104,11 @@ def build_spec(
     qpos = np.zeros(len(key.qpos))
     qpos[3] = L / 2
     key.qpos = qpos
+    rig.place_machine(spec, p)
+    if scene:
+        rig.place_scene(spec, p)
+    if not drawn:
+        rig.strip(spec)
     motor_mod.configure(spec, p, motor)
     return spec
 
@@ -151,10 +157,16 @@ class Indices:
 
 
 def load_model(
-    p: BallBeamParams, *, scene: bool = False, motor: str = "callback", timestep: float = 0.001
+    p: BallBeamParams,
+    *,
+    scene: bool = False,
+    motor: str = "callback",
+    timestep: float = 0.001,
+    drawn: bool = True,
 ) -> mujoco.MjModel:
     """Build and compile the model; install the motor callbacks when ``motor="callback"``."""
-    model = compile_spec(build_spec(p, scene=scene, motor=motor, timestep=timestep))
+    spec = build_spec(p, scene=scene, motor=motor, timestep=timestep, drawn=drawn)
+    model = compile_spec(spec)
     if motor == "callback":
         motor_mod.install_callbacks()
     return model

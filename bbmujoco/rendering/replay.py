@@ -2,16 +2,19 @@
 
 A video is a rendering of a :class:`~bbmujoco.simulation.run.Run`, not a new simulation: each frame
 sets the linkage from theta by the exact kinematics and the ball from r (a ball off the beam
-falls ballistically from where it left, onto the floor), moves the reference marker to
-r_ref, renders with MuJoCo's offscreen OpenGL (``MUJOCO_GL=egl`` when headless) and writes
-an overlay of t, r, r_ref and V. :func:`animate` writes H.264 yuv420p MP4.
+falls ballistically from where it left, onto the floor), lays the reference marker on the
+beam at r_ref (none for an open-loop run), renders with MuJoCo's offscreen OpenGL
+(``MUJOCO_GL=egl`` when headless) and draws a strip chart of r, r_ref and V over the last
+seconds with their current values (:mod:`bbmujoco.rendering.run_chart`). :func:`animate`
+writes one run, :func:`animate_runs` several side by side (a comparison), as H.264 yuv420p
+MP4.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import mujoco
@@ -21,9 +24,11 @@ from numpy.typing import NDArray
 from bbmujoco.errors import EGL_HINT, RenderUnavailable, UserError
 from bbmujoco.files import atomic_file
 from bbmujoco.machine import kinematics as kin
-from bbmujoco.machine.model import BEAM_HALF_THICKNESS, load_model
+from bbmujoco.machine.model import load_model
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.machine.state import StateMap
+from bbmujoco.rendering.run_chart import chart_of, reference_of
+from bbmujoco.rendering.strip_chart import Rect, StripChart
 from bbmujoco.simulation.run import Run
 
 MAX_FPS = 240.0  # frames per second
@@ -63,6 +68,17 @@ def check_opengl(p: BallBeamParams) -> None:
         pass
 
 
+#: Font of the overlay and the chart's legend: MuJoCo's 150 % scale from this frame width up.
+LARGE_FONT_WIDTH = 1000  # px
+#: Share of the frame's width the rigs take in a comparison (the chart takes the rest).
+COMPARISON_VIEWS = 0.62
+#: The chart of a single run: its box's width and height as shares of the frame's.
+CHART_SHARE = (0.34, 0.36)
+
+#: A pose to draw: gear angle theta (rad), ball centre (x, z) (m), reference r_ref (m, NaN: none).
+Pose = tuple[float, NDArray[np.float64], float]
+
+
 class Replayer:
     """Renders frames of the machine in ``mjcf/scene.xml`` at given states.
 
@@ -74,23 +90,35 @@ class Replayer:
         Frame size in pixels (at most the scene's offscreen buffer).
     camera : str
         A camera of the scene: ``front``, ``close`` or ``perspective``.
+    drawn : bool
+        Draw the rig's drawn-only geoms (stand, motor, channel, sensor, ...); without them,
+        the machine as it was drawn before (the bench compares the two).
     """
 
     def __init__(
-        self, p: BallBeamParams, width: int = 640, height: int = 480, camera: str = "front"
+        self,
+        p: BallBeamParams,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "front",
+        *,
+        drawn: bool = True,
     ) -> None:
         self.p = p
-        self.model = load_model(p, scene=True, motor="native")
+        self.model = load_model(p, scene=True, motor="native", drawn=drawn)
         m = self.model
         _check_scene(m, width, height, camera)
         m.vis.quality.offsamples = 0
         self.data = mujoco.MjData(m)
         self.map = StateMap(m, p)
         self.width, self.height = width, height
+        scale = mujoco.mjtFontScale.mjFONTSCALE_150
+        if width < LARGE_FONT_WIDTH:
+            scale = mujoco.mjtFontScale.mjFONTSCALE_100
         try:
             self._gl = mujoco.GLContext(width, height)
             self._gl.make_current()
-            self._con = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_150)
+            self._con = mujoco.MjrContext(m, scale)
         except Exception as exc:  # noqa: BLE001 - any GL failure means: no usable OpenGL
             backend = os.environ.get("MUJOCO_GL", "default")
             raise RenderUnavailable(
@@ -106,6 +134,8 @@ class Replayer:
         self._rgb = np.empty((height, width, 3), dtype=np.uint8)
         self._marker = m.body("reference_marker").mocapid[0]
         self._floor = float(m.geom("floor").pos[2])
+        #: height of one line of the overlay's font, pixels
+        self.line_height = int(self._con.charHeight) + 6
 
     def __enter__(self) -> Replayer:
         return self
@@ -121,12 +151,19 @@ class Replayer:
             self._gl = None
 
     def set_pose(self, theta: float, ball: NDArray[np.float64], r_ref: float) -> None:
-        """Pose the linkage at gear angle ``theta``, the ball centre at ``ball`` (x, z)."""
+        """Pose the linkage at gear angle ``theta``, the ball centre at ``ball`` (x, z).
+
+        The reference marker lies on the beam at ``r_ref`` (hidden when it is NaN).
+        """
         d, i = self.data, self.map.idx
         self.map.set_linkage(d, theta, 0.0)
         d.qpos[i.ball_x], d.qpos[i.ball_z] = ball
-        marker_z = -(self.p.ball_radius + 2 * BEAM_HALF_THICKNESS) - 0.012
-        d.mocap_pos[self._marker] = [r_ref if math.isfinite(r_ref) else -10.0, 0.0, marker_z]
+        alpha = float(d.qpos[i.beam])  # the beam hinge reads alpha, about -y
+        if math.isfinite(r_ref):
+            d.mocap_pos[self._marker] = [r_ref * math.cos(alpha), 0.0, r_ref * math.sin(alpha)]
+        else:
+            d.mocap_pos[self._marker] = [-10.0, 0.0, 0.0]
+        d.mocap_quat[self._marker] = [math.cos(alpha / 2), 0.0, -math.sin(alpha / 2), 0.0]
         mujoco.mj_kinematics(self.model, d)
         mujoco.mj_camlight(self.model, d)
 
@@ -145,32 +182,78 @@ class Replayer:
         text: tuple[str, str] | None = None,
     ) -> NDArray[np.uint8]:
         """Render one frame (RGB, top row first) with an optional two-column overlay."""
-        self.set_pose(theta, ball, r_ref)
+        return self.compose([(theta, ball, r_ref)], [text])
+
+    def view_rects(self, count: int) -> list[Rect]:
+        """Where ``count`` rigs are drawn, pixels: the whole frame for one, else stacked."""
+        if count == 1:
+            return [(0, 0, self.height, self.width)]
+        width = round(COMPARISON_VIEWS * self.width)
+        bands = np.linspace(0, self.height, count + 1).round().astype(int)
+        return [(int(a), 0, int(b - a), width) for a, b in zip(bands, bands[1:], strict=False)]
+
+    def chart_box(self, count: int) -> Rect:
+        """The strip chart's box for ``count`` rigs, pixels: top right, or the right column."""
+        margin = round(0.015 * self.width)
+        if count == 1:
+            w, h = round(CHART_SHARE[0] * self.width), round(CHART_SHARE[1] * self.height)
+            return (margin, self.width - w - margin, h, w)
+        left = round(COMPARISON_VIEWS * self.width) + margin
+        return (margin, left, self.height - 2 * margin, self.width - left - margin)
+
+    def _gl_rect(self, rect: Rect) -> mujoco.MjrRect:
+        top, left, height, width = rect
+        return mujoco.MjrRect(left, self.height - top - height, width, height)
+
+    def compose(
+        self,
+        poses: Sequence[Pose],
+        captions: Sequence[tuple[str, str] | None],
+        chart: StripChart | None = None,
+        now: float = 0.0,
+    ) -> NDArray[np.uint8]:
+        """One frame of ``poses`` (one rig each, :meth:`view_rects`), RGB with the top row first.
+
+        Each rig gets its caption (two overlay columns, or None) at its top left; the strip
+        chart, if any, is drawn at time ``now`` (s).
+        """
         self._gl.make_current()
-        scn = self._scene
-        mujoco.mjv_updateScene(
-            self.model,
-            self.data,
-            self._option,
-            None,
-            self._camera,
-            mujoco.mjtCatBit.mjCAT_ALL,
-            scn,
-        )
-        scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        mujoco.mjr_render(self._rect, scn, self._con)
-        if text is not None:
-            mujoco.mjr_overlay(
-                mujoco.mjtFont.mjFONT_NORMAL,
-                mujoco.mjtGridPos.mjGRID_TOPLEFT,
-                self._rect,
-                text[0],
-                text[1],
-                self._con,
+        scn, con = self._scene, self._con
+        for rect, pose, caption in zip(self.view_rects(len(poses)), poses, captions, strict=True):
+            self.set_pose(*pose)
+            mujoco.mjv_updateScene(
+                self.model,
+                self.data,
+                self._option,
+                None,
+                self._camera,
+                mujoco.mjtCatBit.mjCAT_ALL,
+                scn,
             )
-        mujoco.mjr_readPixels(self._rgb, None, self._rect, self._con)
-        return self._rgb[::-1].copy()
+            scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+            scn.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+            viewport = self._gl_rect(rect)
+            mujoco.mjr_render(viewport, scn, con)
+            if caption is not None:
+                mujoco.mjr_overlay(
+                    mujoco.mjtFont.mjFONT_NORMAL,
+                    mujoco.mjtGridPos.mjGRID_TOPLEFT,
+                    viewport,
+                    caption[0],
+                    caption[1],
+                    con,
+                )
+        if chart is not None:
+            mujoco.mjr_rectangle(self._gl_rect(chart.box()), 0.09, 0.09, 0.11, 0.82)
+            for rect, text, colour in chart.legend(now):
+                rt, gt, bt = (c / 255 for c in colour)
+                font = mujoco.mjtFont.mjFONT_NORMAL
+                mujoco.mjr_label(self._gl_rect(rect), font, text, 0, 0, 0, 0, rt, gt, bt, con)
+        mujoco.mjr_readPixels(self._rgb, None, self._rect, con)
+        frame = self._rgb[::-1].copy()
+        if chart is not None:
+            chart.draw(frame, now)
+        return frame
 
     def ball_positions(self, run: Run, times: NDArray[np.float64]) -> NDArray[np.float64]:
         """Ball centre (x, z) at ``times``: on the beam from r; off it, a ballistic fall."""
@@ -232,18 +315,32 @@ def animate(
     progress: Callable[[float], None] | None = None,
 ) -> int:
     """Render ``run`` to an H.264 yuv420p MP4 at ``out`` (written atomically); return frames."""
+    return animate_runs([("", run)], out, p, fps=fps, size=size, camera=camera, progress=progress)
+
+
+def animate_runs(
+    runs: Sequence[tuple[str, Run]],
+    out: str | Path,
+    p: BallBeamParams,
+    *,
+    fps: float = 30.0,
+    size: tuple[int, int] = (1280, 720),
+    camera: str = "front",
+    progress: Callable[[float], None] | None = None,
+) -> int:
+    """Render labelled ``runs`` into one H.264 yuv420p MP4 at ``out``; return the frames.
+
+    One run fills the frame; several stand one above the other, each labelled, beside a
+    strip chart of all of them. The frames follow the first run's duration (written
+    atomically: all of the video or nothing).
+    """
     import imageio.v2 as imageio
 
     width, height = size
     _check_frame(fps, width, height)  # the scene is checked by the Replayer
-    out = Path(out)
-    times = frame_times(run, fps)
-    x = _interp(run, times)
-    r_ref = np.interp(times, run.t, run.extra["r_ref"]) if "r_ref" in run.extra else None
-    volts = np.interp(times, run.t, run.u)
     with Replayer(p, width, height, camera) as rep:
-        balls = rep.ball_positions(run, times)
-        with atomic_file(out) as tmp:
+        video = Video(rep, runs, fps)
+        with atomic_file(Path(out)) as tmp:
             writer = imageio.get_writer(
                 tmp,
                 format="FFMPEG",
@@ -254,14 +351,44 @@ def animate(
                 ffmpeg_log_level="error",
             )
             with writer:
-                for k, t in enumerate(times):
-                    ref = float(r_ref[k]) if r_ref is not None else math.nan
-                    ref_text = f"{ref:.3f} m" if math.isfinite(ref) else "-"
-                    text = (
-                        "t\nr\nr_ref\nV",
-                        f"{t:6.2f} s\n{x[k, 2]:.3f} m\n{ref_text}\n{volts[k]:+.2f} V",
-                    )
-                    writer.append_data(rep.render(float(x[k, 0]), balls[k], ref, text))
+                for k in range(video.times.size):
+                    writer.append_data(video.frame(k))
                     if progress is not None:
-                        progress((k + 1) / len(times))
-    return len(times)
+                        progress((k + 1) / video.times.size)
+    return int(video.times.size)
+
+
+class Video:
+    """The frames of a video of labelled ``runs`` at ``fps``, rendered by ``rep``.
+
+    Attributes
+    ----------
+    times : ndarray
+        Frame times, s (the first run's, :func:`frame_times`).
+    chart : StripChart
+        The strip chart drawn into every frame.
+    """
+
+    def __init__(self, rep: Replayer, runs: Sequence[tuple[str, Run]], fps: float) -> None:
+        if not runs:
+            raise UserError("a video needs at least one run")
+        self._rep, self._labels = rep, [label for label, _ in runs]
+        self.times = frame_times(runs[0][1], fps)
+        self._states = [_interp(run, self.times) for _, run in runs]
+        self._refs = []
+        for _, run in runs:
+            ref = reference_of(run)
+            nan = np.full(self.times.size, math.nan)
+            self._refs.append(nan if ref is None else np.interp(self.times, run.t, ref))
+        self._balls = [rep.ball_positions(run, self.times) for _, run in runs]
+        self.chart = chart_of(runs, rep.p, rep.chart_box(len(runs)), rep.line_height)
+
+    def frame(self, k: int) -> NDArray[np.uint8]:
+        """Frame ``k`` (RGB, top row first): every rig, its caption and the strip chart."""
+        t = float(self.times[k])
+        poses = [
+            (float(x[k, 0]), ball[k], float(ref[k]))
+            for x, ball, ref in zip(self._states, self._balls, self._refs, strict=True)
+        ]
+        captions = [(label or "t", f"{t:6.2f} s") for label in self._labels]
+        return self._rep.compose(poses, captions, self.chart, t)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -79,6 +81,10 @@ class LinearPlant:
     def diagnostics(self) -> dict[str, float]:
         """None: the linear model has no constraint to watch."""
         return {}
+
+    def contact_friction(self) -> float:
+        """NaN: the linear model rolls the ball without a contact to measure."""
+        return math.nan
 
     @property
     def time(self) -> float:

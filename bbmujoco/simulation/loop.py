@@ -4,7 +4,9 @@ Once per control period the loop reads the plant, produces the sensor readings, 
 controller for a voltage, saturates it and holds it; the motor noise (a new sample every
 :data:`~bbmujoco.simulation.noise.NOISE_HOLD` s) is added on top, so the plant is
 advanced in chunks split at the noise boundaries. Sampling, hold, saturation, noise and
-sensors live here, not in the plant or the controller; what the plant reports about itself
+sensors live here and in :class:`~bbmujoco.simulation.stepper.LoopStepper` (the per-period
+work, which the Gymnasium environment shares), not in the plant or the controller; what
+the plant reports about itself
 (:meth:`~bbmujoco.simulation.plant.Plant.diagnostics`) and the controller's estimate
 (:meth:`~controllers.Controller.estimate`) go into the run.
 """
@@ -17,11 +19,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco.machine.analytic import on_beam
-from bbmujoco.simulation.noise import NOISE_HOLD, HoldSchedule, noise_samples
-from bbmujoco.simulation.plant import Plant, steps_per
+from bbmujoco.simulation.plant import Plant
 from bbmujoco.simulation.reference import Reference
 from bbmujoco.simulation.run import Run
-from bbmujoco.simulation.sensors import CONTROL_PERIOD, SensorConfig, SensorModel
+from bbmujoco.simulation.sensors import CONTROL_PERIOD, SensorConfig
+from bbmujoco.simulation.stepper import LoopStepper
 from controllers import Controller, Observation
 
 SAMPLE_PERIOD = CONTROL_PERIOD  # s: runs are sampled at every control period (100 Hz)
@@ -40,10 +42,24 @@ class ConstantVoltage(Controller):
         """Return the constant voltage."""
         return self.value
 
+    def diagnostics(self) -> dict[str, float]:
+        """Say the run was open loop: ``open_loop_voltage`` (V); it follows no reference."""
+        return {"open_loop_voltage": self.value}
+
 
 def constant(voltage: float) -> ConstantVoltage:
     """Open-loop controller holding ``voltage`` (V)."""
     return ConstantVoltage(voltage)
+
+
+def required_friction(mu: NDArray[np.float64]) -> float | None:
+    """The smallest friction coefficient for which the ball never slips: max |f_t| / f_n.
+
+    ``mu`` is the run's ``mu`` series; None where nothing was measured (an analytic run,
+    or a ball that never pressed on the beam).
+    """
+    measured = mu[np.isfinite(mu)]
+    return float(measured.max()) if measured.size else None
 
 
 def simulate(
@@ -87,71 +103,71 @@ def simulate(
         Sampled every control period: ``t``, ``x``, ``u`` (the saturated command, noise
         excluded), ``t_ball_off`` (the first sample off the beam; the run goes on to the
         end); ``extra`` holds ``r_ref``, ``y`` (encoder and ultrasonic
-        readings, NaN where none arrived), ``w`` (motor noise at each sample) and, for a
-        controller with an estimate, ``x_hat``; ``meta`` holds the plant's diagnostics
-        (MuJoCo: ``max_loop_gap``) and the controller's.
+        readings, NaN where none arrived), ``w`` (motor noise at each sample), ``mu`` (the
+        friction the ball uses, :meth:`~bbmujoco.simulation.plant.Plant.contact_friction`)
+        and, for a controller with an estimate, ``x_hat``; ``meta`` holds ``mu_required``
+        (:func:`required_friction`), the plant's diagnostics (MuJoCo: ``max_loop_gap``)
+        and the controller's.
     """
-    sensors = sensors or SensorConfig.for_params(plant.params)
     x0 = np.array(x0, dtype=float)  # a copy: the run's first sample
     reference = reference or Reference.constant(float(x0[2]))
+    sensors = sensors or SensorConfig.for_params(plant.params)
     period = sensors.control_period
-    n_sub = steps_per(period, plant.timestep)
-    n_hold = steps_per(NOISE_HOLD, plant.timestep) if noise > 0 else n_sub
     n = int(math.floor(duration / period + 1e-9)) + 1
-    noise_rng, sensor_rng = np.random.default_rng(seed).spawn(2)
-    schedule = HoldSchedule(n_sub, n_hold)
-    w = noise_samples(plant.params, noise, schedule.samples_for(n), noise_rng)
-    sensor = SensorModel(plant.params, sensors, sensor_rng)
-    limit = saturation if saturation else math.inf
-
+    stepper = LoopStepper(
+        plant,
+        x0,
+        np.random.default_rng(seed),
+        noise=noise,
+        saturation=saturation,
+        sensors=sensors,
+        periods=n,
+    )
     t = np.arange(n) * period
     r_ref = reference.at(t)
 
     # the loop runs once per control period: it works on Python floats, appends to lists
     # and leaves to numpy, after it, whatever needs no feedback (arrays, noise log, ball-off)
-    noise_list, r_ref_list = w.tolist(), r_ref.tolist()
+    r_ref_list = r_ref.tolist()
     x: list[NDArray[np.float64]] = []
     u: list[float] = []
     y: list[tuple[float, float]] = []  # encoder, ultrasonic (NaN where none arrived)
     x_hat: list[NDArray[np.float64]] = []
-    r_history: list[float] = []  # true r at each control instant, for the ultrasonic's delay
+    mu: list[float] = []  # the friction the ball uses, |f_t| / f_n (NaN: not measured)
     u_prev = 0.0
     # the methods called every period, looked up once
-    read_state, read_sensors, advance = plant.state, sensor.read, plant.advance
-    command, estimate_of, period_chunks = controller.command, controller.estimate, schedule.period
+    hold, advance, friction = stepper.hold, stepper.advance, plant.contact_friction
+    command, estimate_of = controller.command, controller.estimate
+    state = x0
     for k in range(n):
-        state = read_state() if k else x0  # the plant is set up after the first command
         x.append(state)
-        theta, _, r, _ = state.tolist()
-        r_history.append(r)
-        theta_reading, r_reading = read_sensors(k, theta, r_history)
+        theta_reading, r_reading = stepper.theta_reading, stepper.r_reading
         y.append((theta_reading, math.nan if r_reading is None else r_reading))
         if k == 0:
             # what a rig knows at start: its first readings, and that it starts at rest
             controller.reset(np.array([theta_reading, 0.0, r_reading, 0.0]))
         observation = Observation(state, theta_reading, r_reading)
-        u_prev = min(max(command(observation, r_ref_list[k], u_prev), -limit), limit)
+        # the first hold starts the plant at x0 (MuJoCo: in the contact equilibrium under it)
+        u_prev = hold(command(observation, r_ref_list[k], u_prev))
         u.append(u_prev)
-        if k == 0:
-            # start at x0 (MuJoCo: in the contact equilibrium under the first voltage)
-            plant.reset(x0, u_prev)
+        mu.append(friction())
         estimate = estimate_of()
         if estimate is not None:
             x_hat.append(estimate)
         if k == n - 1:
             break
-        first, chunks = period_chunks(k)  # without noise: one chunk, samples all zero
-        for offset, steps in chunks:
-            advance(u_prev + noise_list[first + offset], steps)
+        state = advance()
     x_log = np.array(x)
     off = np.flatnonzero(~on_beam(plant.params, x_log[:, 2]))
-    w_log = w[schedule.held(n)]  # the sample held at each control instant
+    w_log = stepper.held_noise(n)  # the sample held at each control instant
     w_log[-1] = 0.0  # nothing is held after the last sample
-    extra = {"r_ref": r_ref, "y": np.array(y), "w": w_log}
+    mu_log = np.array(mu)
+    extra = {"r_ref": r_ref, "y": np.array(y), "w": w_log, "mu": mu_log}
     if x_hat:  # the controller keeps a state estimate
         extra["x_hat"] = np.array(x_hat)
     meta = {"period": period, "timestep": plant.timestep, "noise": noise, "seed": seed}
     meta["saturation"] = saturation if saturation else None
+    meta["mu_required"] = required_friction(mu_log)
     meta.update(plant.diagnostics())
     meta.update(controller.diagnostics())
     t_off = float(t[off[0]]) if off.size else math.nan

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 
 import mujoco
 import numpy as np
@@ -14,6 +15,23 @@ from bbmujoco.machine.model import load_model
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.machine.state import StateMap
 from bbmujoco.simulation.plant import centred_jacobian
+
+
+def contact_friction(
+    m: mujoco.MjModel, d: mujoco.MjData, ball: int, beam: int, force: NDArray[np.float64]
+) -> float:
+    """|f_t| / f_n of the contact between geoms ``ball`` and ``beam`` (NaN if none presses).
+
+    ``mj_contactForce`` gives the force in the contact frame, the normal first, then the
+    two tangential components; ``force`` (6,) is its scratch buffer.
+    """
+    for i in range(d.ncon):
+        contact = d.contact[i]
+        if {int(contact.geom1), int(contact.geom2)} == {ball, beam}:
+            mujoco.mj_contactForce(m, d, i, force)
+            normal, t1, t2 = force[:3].tolist()
+            return math.hypot(t1, t2) / normal if normal > 0.0 else math.nan
+    return math.nan
 
 
 class MujocoPlant:
@@ -43,6 +61,9 @@ class MujocoPlant:
         self._warnings = self.data.warning.number  # a live view of MuJoCo's warning counts
         self._no_warnings = bytes(self._warnings.nbytes)
         self.max_loop_gap = 0.0  # m, the largest loop-closure error read since the reset
+        self._ball_geom = self.model.geom("ball").id
+        self._beam_geom = self.model.geom("beam_surface").id
+        self._force = np.zeros(6)  # mj_contactForce's output: normal, 2 tangential, 3 torques
 
     def reset(self, x0: ArrayLike, voltage: float = 0.0) -> None:
         """Set the minimal state (closed loop, ball at contact equilibrium) at t = 0."""
@@ -87,6 +108,18 @@ class MujocoPlant:
     def diagnostics(self) -> dict[str, float]:
         """``max_loop_gap``: the largest loop-closure error read since the reset, m."""
         return {"max_loop_gap": self.max_loop_gap}
+
+    def contact_friction(self) -> float:
+        """The friction the ball uses on the beam now: |f_t| / f_n at their contact.
+
+        MuJoCo's contact force in the contact frame (``mj_contactForce``: the normal, then
+        the two tangential components) of the ball-beam contact, from the last step's
+        constraint solution. It is the smallest friction coefficient for which the ball
+        rolls without slipping at this instant. NaN when the ball does not press on the beam
+        (off it, or in flight).
+        """
+        ball, beam = self._ball_geom, self._beam_geom
+        return contact_friction(self.model, self.data, ball, beam, self._force)
 
     @property
     def time(self) -> float:

@@ -81,6 +81,10 @@ class AnalyticPlant:
         """None: the ODE has no constraint to watch."""
         return {}
 
+    def contact_friction(self) -> float:
+        """NaN: the ODE rolls the ball without a contact to measure."""
+        return math.nan
+
     @property
     def time(self) -> float:
         """Simulated time, s."""

@@ -48,6 +48,13 @@ class Plant(Protocol):
         The loop records them in the run's metadata (MuJoCo: ``max_loop_gap``, m).
         """
 
+    def contact_friction(self) -> float:
+        """The friction coefficient the ball uses now, |f_t| / f_n at the ball-beam contact.
+
+        NaN where the plant has no contact to measure (the analytic and linear models) or the
+        ball does not press on the beam. The loop samples it every control period.
+        """
+
     def derivative(self, x: ArrayLike, voltage: float) -> NDArray[np.float64]:
         """Minimal state derivative ``[theta_dot, theta_dd, r_dot, r_dd]`` at ``x`` under V.
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,12 @@ from bbmujoco.errors import RunFileError
 from bbmujoco.files import atomic_file
 
 #: Shapes of the known extra series after their N rows.
-EXTRA_COLUMNS = {"r_ref": (), "w": (), "y": (2,), "x_hat": (4,)}
+EXTRA_COLUMNS = {"r_ref": (), "w": (), "mu": (), "y": (2,), "x_hat": (4,)}
+
+
+def _number(value: float | None) -> float:
+    """A metadata number as a float (None, JSON's "not measured", is NaN)."""
+    return math.nan if value is None else float(value)
 
 
 @dataclass
@@ -49,6 +55,8 @@ class Run:
         path = Path(path)
         arrays = {"t": self.t, "x": self.x, "u": self.u, "t_ball_off": np.float64(self.t_ball_off)}
         arrays.update(self.extra)
+        if "mu_required" in self.meta:  # also a number of its own, beside the series
+            arrays["mu_required"] = np.float64(_number(self.meta["mu_required"]))
         arrays["meta"] = np.array(json.dumps(self.meta, sort_keys=True))
         with atomic_file(path) as tmp, open(tmp, "wb") as f:
             np.savez(f, **arrays)
@@ -85,9 +93,12 @@ class Run:
                 raise RunFileError(f"run file {name}: {key} must hold finite numbers")
         if not np.all(np.diff(t) > 0):
             raise RunFileError(f"run file {name}: t must increase strictly")
+        for key in ("t_ball_off", "mu_required"):
+            one = data.get(key, np.array(np.nan))
+            if one.size != 1 or one.dtype.kind not in "iuf":
+                raise RunFileError(f"run file {name}: {key} must be one number")
         t_off = data.pop("t_ball_off", np.array(np.nan))
-        if t_off.size != 1 or t_off.dtype.kind not in "iuf":
-            raise RunFileError(f"run file {name}: t_ball_off must be one number")
+        data.pop("mu_required", None)  # meta holds it too
         try:
             meta = json.loads(str(data.pop("meta"))) if "meta" in data else {}
         except (json.JSONDecodeError, RecursionError):  # nested too deep for the parser

@@ -44,3 +44,24 @@ class Experiment:
     figures: Callable[[dict[str, Outcome], Path, str], list[Path]]
     #: the MuJoCo run replayed as this experiment's video, if motion matters
     video: str | None = None
+    #: or, for a comparison video, the labelled MuJoCo runs it shows together: ``(label,
+    #: run name)`` pairs picked from MuJoCo's outcome
+    compare: Callable[[Outcome], list[tuple[str, str]]] | None = None
+    #: Markdown lines the report puts under the table, computed from the whole study's
+    #: outcomes (``{experiment id: {model: Outcome}}``): a verdict, a table across experiments
+    notes: Callable[[dict[str, dict[str, Outcome]]], list[str]] | None = None
+
+    @property
+    def has_video(self) -> bool:
+        """Whether the study renders a video of this experiment."""
+        return self.video is not None or self.compare is not None
+
+    def video_runs(self, outcome: Outcome) -> list[tuple[str, Run]]:
+        """The labelled runs of this experiment's video, from MuJoCo's ``outcome``.
+
+        One unlabelled run for :attr:`video`, the pairs of :attr:`compare` for a comparison,
+        none without a video.
+        """
+        if self.compare is not None:
+            return [(label, outcome.runs[name]) for label, name in self.compare(outcome)]
+        return [("", outcome.runs[self.video])] if self.video is not None else []

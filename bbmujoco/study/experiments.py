@@ -1,4 +1,4 @@
-"""The study's experiments E1-E15 as declarative definitions.
+"""The study's experiments E1-E17 as declarative definitions.
 
 Each :class:`~bbmujoco.study.definitions.Experiment` names what it measures, the report's
 published value for each quantity, the function that measures them on a model ("ode" or
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from bbmujoco.analysis.design import FINAL_Q
 from bbmujoco.study import figures as fig
+from bbmujoco.study import robustness, slip
 from bbmujoco.study.closed_loop import (
     kalman_estimate_errors,
     lqg_against_lqr,
@@ -33,7 +34,7 @@ from bbmujoco.study.open_loop import (
     trim_curve,
 )
 from bbmujoco.study.published import PUBLISHED_NOISE_10PCT
-from bbmujoco.study.tracking import E15_CONTROLLERS, tracking_controllers
+from bbmujoco.study.tracking import E15_CONTROLLERS, comparison, tracking_controllers
 
 E7_RHOS = (1.0, 0.1, 0.01, 0.001)
 E8_RHOS = (1.0, 0.1, 0.01)
@@ -330,7 +331,51 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         ),
         measure=tracking_controllers,
         figures=fig.tracking,
-        video="tvlqr_step_state",
+        compare=comparison,
+    ),
+    Experiment(
+        id="E16",
+        title="Is output feedback more robust? Margins predicted and measured, parameter study",
+        published_figure="none: the report's conclusion",
+        description=(
+            "The loop broken at the motor voltage, for the report's LQR (true state), its LQG "
+            "(the rig's multi-rate Kalman filter) and tvlqr at rest. Predicted on the sampled "
+            "100 Hz loop with the ultrasonic's lag: python-control's stability_margins and "
+            "disk_margins on L(z) (for LQG, on its time-invariant equivalent: an ultrasonic "
+            "reading every period at ten times the variance), and the exact margins of the "
+            "periodic loop by bisection on its monodromy matrix. Measured on MuJoCo by "
+            "bisection: an input gain k (about the resting voltage, as in the linear loop, "
+            "and on the whole voltage) and an input delay at which the loop stops holding "
+            "the ball within 30 s of a 0.5 → 0.55 m step, with no voltage limit. Then every "
+            "built-in controller, designed on the nominal machine, runs the 0.2 → 0.8 m "
+            "step (4 V limit) on machines drawn from the uncertain parameters: ball mass "
+            "±50 % (half of them hollow), torque constant and resistance ±20 %, gearbox "
+            "efficiency 0.4-0.8, beam inertia ±30 % about its centre of mass. Measured and drawn "
+            "on MuJoCo only."
+        ),
+        quantities=robustness.quantities(),
+        measure=robustness.margins_and_parameters,
+        figures=fig.robustness,
+        notes=robustness.verdict,
+    ),
+    Experiment(
+        id="E17",
+        title="How close the ball comes to slipping",
+        published_figure="none: the report assumes rolling without slipping",
+        description=(
+            "The friction the ball uses, |f_t| / f_n at the ball-beam contact from MuJoCo's "
+            "contact force, is recorded in every run (its largest value is `mu_required`, "
+            "the smallest friction coefficient for which the ball never slips). Checked "
+            "against rolling theory on a beam held still at a tilt α: (2/7) tan α for the "
+            "solid ball, (2/5) tan α for a hollow one (the analytic column is the theory). "
+            "Then the report's final-LQR 0.2 → 0.8 m step and E12's 10 % noise run, and "
+            "every experiment's runs, against steel on aluminium's static coefficient, "
+            "0.61 (clean and dry; Marks' Standard Handbook for Mechanical Engineers)."
+        ),
+        quantities=slip.quantities(),
+        measure=slip.slip_margin,
+        figures=fig.slip,
+        notes=slip.per_experiment,
     ),
 )
 

@@ -187,3 +187,86 @@ def tracking(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
             path = folder / f"{exp_id}_{run_key('all', case, feedback)[4:]}.png"
             paths.append(state_figure(shown, title, path))
     return paths
+
+
+def robustness(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E16: margins predicted and measured (MuJoCo), and the parameter study."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from bbmujoco.study.robustness import MARGIN_CONTROLLERS, MC_CONTROLLERS
+
+    v = outcomes["mujoco"].values
+    sources = (("pred", "python-control"), ("exact", "periodic, exact"), ("meas", "MuJoCo"))
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+    x = np.arange(len(MARGIN_CONTROLLERS))
+    for ax, (key, label) in zip(
+        axes[:3],
+        (
+            ("gain_up", "upper gain margin k"),
+            ("gain_down", "lower gain margin k"),
+            ("delay_ms", "delay margin (ms)"),
+        ),
+        strict=True,
+    ):
+        for i, (source, source_label) in enumerate(sources):
+            heights = [v.get(f"{source}_{c}_{key}", np.nan) for c in MARGIN_CONTROLLERS]
+            ax.bar(x + (i - 1) * 0.27, heights, 0.27, label=source_label)
+        ax.set_xticks(x, MARGIN_CONTROLLERS)
+        ax.set_title(label)
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[0].legend()
+    ax = axes[3]
+    x = np.arange(len(MC_CONTROLLERS))
+    median = [v[f"mc_{c}_settle_median"] for c in MC_CONTROLLERS]
+    p90 = [v[f"mc_{c}_settle_p90"] for c in MC_CONTROLLERS]
+    ax.bar(x, median, 0.6, label="settling, median")
+    ax.scatter(x, p90, color="k", zorder=3, label="90th percentile")
+    held = [f"{c}\n{100 * v[f'mc_{c}_stable']:.0f} % held" for c in MC_CONTROLLERS]
+    ax.set_xticks(x, held, fontsize=8)
+    ax.set_ylabel("s")
+    ax.set_title(f"{v['mc_draws']:.0f} drawn machines, 0.2 → 0.8 m")
+    ax.legend(fontsize=8)
+    fig.suptitle(f"{exp_id}: robustness at the plant input and to the parameters (MuJoCo)")
+    fig.tight_layout()
+    out = folder / f"{exp_id}.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return [out]
+
+
+def slip(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
+    """E17: the still-beam check against rolling theory, and the friction two runs use."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from bbmujoco.analysis.slip import MU_STATIC_STEEL_ALUMINIUM
+    from bbmujoco.study.slip import BALLS, TILTS
+
+    mj = outcomes["mujoco"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4))
+    alphas = np.linspace(0.005, max(TILTS), 100)
+    for kind, share in zip(BALLS, (2 / 7, 2 / 5), strict=True):
+        (line,) = left.plot(alphas, share * np.tan(alphas), label=f"{kind}: theory")
+        measured = [mj.values[f"tilt_{kind}_{a:g}"] for a in TILTS]
+        left.plot(TILTS, measured, "o", color=line.get_color(), label=f"{kind}: MuJoCo")
+    left.set_xlabel("beam tilt α (rad)")
+    left.set_ylabel("|f_t| / f_n")
+    left.set_title("ball rolling on a still beam")
+    left.legend()
+    left.grid(True, alpha=0.3)
+    for name, label in (("lqr_step", "final LQR, 0.2 → 0.8 m"), ("noise_10pct", "10 % noise")):
+        run = mj.runs[name]
+        right.semilogy(run.t, run.extra["mu"], label=label, lw=0.8)
+    right.axhline(MU_STATIC_STEEL_ALUMINIUM, color="k", ls="--", label="static, steel on aluminium")
+    right.set_xlabel("t (s)")
+    right.set_ylabel("|f_t| / f_n")
+    right.set_title("the friction the ball uses (MuJoCo)")
+    right.legend(fontsize=8)
+    right.grid(True, alpha=0.3)
+    fig.suptitle(f"{exp_id}: how close the ball comes to slipping")
+    fig.tight_layout()
+    out = folder / f"{exp_id}.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return [out]

@@ -1,4 +1,4 @@
-"""``bbmujoco reproduce``: run every experiment on both models and write ``report.md``."""
+"""``bbmujoco reproduce``: run every experiment on both models, write the report (MD, HTML)."""
 
 from __future__ import annotations
 
@@ -15,6 +15,7 @@ from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.progress import progress_bar
 from bbmujoco.study.definitions import Experiment, Outcome
 from bbmujoco.study.experiments import EXPERIMENTS, by_id
+from bbmujoco.study.html_report import to_html
 from bbmujoco.workers import in_order
 
 MODELS = ("ode", "mujoco")
@@ -34,8 +35,12 @@ def _cell(text: str) -> str:
 
 
 def _section(
-    exp: Experiment, outcomes: dict[str, Outcome], figures: list[Path], video: Path | None
+    exp: Experiment,
+    results: dict[str, dict[str, Outcome]],
+    figures: list[Path],
+    video: Path | None,
 ) -> list[str]:
+    outcomes = results[exp.id]
     heading = f"## {exp.id}: {exp.title} (report Fig. {exp.published_figure})"
     lines = [heading, "", exp.description, ""]
     lines += ["| quantity | published | analytic | MuJoCo |", "|---|---|---|---|"]
@@ -45,21 +50,31 @@ def _section(
         lines.append("| " + " | ".join(_cell(c) for c in row) + " |")
     data = [f"`data/{exp.id}_{m}_{name}.npz`" for m in MODELS for name in outcomes[m].runs]
     lines.append("")
+    if exp.notes is not None:
+        lines += exp.notes(results)
     lines += [f"![{exp.id}](figures/{path.name})" for path in figures]
     if video is not None:
-        lines += ["", f"Video of the MuJoCo run: [videos/{video.name}](videos/{video.name})"]
+        labels = [label for label, _ in exp.video_runs(outcomes["mujoco"]) if label]
+        what = f"runs, {' against '.join(labels)}" if labels else "run"
+        lines += ["", f"Video of the MuJoCo {what}: [videos/{video.name}](videos/{video.name})"]
     if data:
         lines += ["", "Runs: " + ", ".join(data)]
     return lines + [""]
 
 
+#: Scored beside the built-ins: the classical PD cascade of ``examples/`` (a user's class).
+PD_CASCADE = "bbmujoco.examples.pd_cascade:PdCascade"
+
+
 def _benchmark_section(board: benchmark.Scoreboard) -> list[str]:
-    """The tracking benchmark's table (``bbmujoco score`` on every built-in controller)."""
+    """The tracking benchmark's table (``bbmujoco score`` on the built-ins and the cascade)."""
     return [
         "## The tracking benchmark",
         "",
-        "`bbmujoco score` on every built-in controller, on MuJoCo under the 4 V limit "
-        f"(cases: {', '.join(board.cases)}); docs/tracking.md describes the suite and metrics.",
+        "`bbmujoco score` on every built-in controller and on the classical PD cascade of "
+        "`examples/pd_cascade.py` (a user's class, by `module:Class`), on MuJoCo under the 4 V "
+        f"limit (cases: {', '.join(board.cases)}); docs/tracking.md describes the suite and "
+        "metrics.",
         "",
         benchmark.table(board),
         "",
@@ -71,7 +86,7 @@ def _progress(done: int, total: int, label: str) -> None:
 
 
 #: What a study folder holds; only such a folder (or an empty one) is replaced.
-STUDY_LAYOUT = {"report.md", "data", "figures", "videos"}
+STUDY_LAYOUT = {"report.md", "report.html", "report.png", "data", "figures", "videos"}
 
 #: The benchmark cases of a quick study (a full one runs the whole suite).
 QUICK_CASES = ("step-0.2-0.8", "square")
@@ -136,16 +151,17 @@ def measure_all(
 def reproduce(
     p: BallBeamParams, out: Path, quick: bool = False, jobs: int = 0
 ) -> dict[str, dict[str, Outcome]]:
-    """Run the study into ``out``: ``report.md``, ``figures/``, ``videos/``, ``data/``.
+    """Run the study into ``out``: ``report.md``, ``report.html``, ``figures/``, ``videos/``.
 
     Every experiment runs on both models, ``jobs`` measurements at a time in worker
     processes (0: one per core); each writes its figures, and those where motion matters a
-    video of the MuJoCo run. The study is built in a temporary folder beside ``out`` and
-    moved into place at the end, so an interrupted or failed study leaves no half-written
-    report; an earlier study in ``out`` is replaced, other content refused. Rendering is
-    checked first: without OpenGL it stops at once.
+    video of the MuJoCo run (or runs, compared); ``data/`` holds every run. The study is
+    built in a temporary folder beside ``out`` and moved into place at the end, so an
+    interrupted or failed study leaves no half-written report; an earlier study in ``out``
+    is replaced, other content refused. Rendering is checked first: without OpenGL it stops
+    at once.
     """
-    from bbmujoco.rendering.replay import animate, check_opengl
+    from bbmujoco.rendering.replay import animate_runs, check_opengl
 
     _check_output(out)
     check_opengl(p)  # fail early, before minutes of simulation, if there is no usable OpenGL
@@ -156,7 +172,8 @@ def reproduce(
         results: dict[str, dict[str, Outcome]] = {}
         figures: dict[str, list[Path]] = {}
         videos: dict[str, Path] = {}
-        total = len(EXPERIMENTS) * (len(MODELS) + 1) + sum(1 for e in EXPERIMENTS if e.video) + 1
+        videos_total = sum(1 for e in EXPERIMENTS if e.has_video)
+        total = len(EXPERIMENTS) * (len(MODELS) + 1) + videos_total + 1
         done = 0
 
         def save(exp_id: str, model: str, outcome: Outcome) -> None:
@@ -174,16 +191,19 @@ def reproduce(
             _progress(done, total, f"{exp.id} figures")
             figures[exp.id] = exp.figures(results[exp.id], work / "figures", exp.id)
             done += 1
-            if exp.video:
+            shown = exp.video_runs(results[exp.id]["mujoco"])
+            if shown:
                 _progress(done, total, f"{exp.id} video")
                 path = work / "videos" / f"{exp.id}.mp4"
-                run = results[exp.id]["mujoco"].runs[exp.video]
-                animate(run, path, p, fps=fps, size=size)
+                animate_runs(shown, path, p, fps=fps, size=size)
                 videos[exp.id] = path
                 done += 1
         _progress(done, total, "benchmark")
         board = benchmark.score(
-            BUILT_IN, params=p, cases=QUICK_CASES if quick else None, jobs=jobs or None
+            (*BUILT_IN, PD_CASCADE),
+            params=p,
+            cases=QUICK_CASES if quick else None,
+            jobs=jobs or None,
         )
         _progress(total, total, "done")
         lines = ["# The ball-and-beam study, reproduced", ""]
@@ -194,11 +214,13 @@ def reproduce(
             "",
         ]
         for exp in EXPERIMENTS:
-            lines += _section(exp, results[exp.id], figures[exp.id], videos.get(exp.id))
+            lines += _section(exp, results, figures[exp.id], videos.get(exp.id))
         lines += _benchmark_section(board)
-        (work / "report.md").write_text("\n".join(lines))
+        markdown = "\n".join(lines)
+        (work / "report.md").write_text(markdown)
+        (work / "report.html").write_text(to_html(markdown))
     print(summary_table(results))
-    print(f"report: {out / 'report.md'}")
+    print(f"report: {out / 'report.md'} and {out / 'report.html'}")
     return results
 
 

@@ -7,6 +7,8 @@ with 1 % motor noise and the real sensors, under the 4 V limit.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from bbmujoco.analysis import benchmark, catalog
@@ -65,3 +67,19 @@ def tracking_controllers(p: BallBeamParams, model: str, quick: bool) -> Outcome:
                 values["settle_own_lqr_state"] = s.settling_time_own
     values = {k: float(v) if np.isfinite(v) else float("nan") for k, v in values.items()}
     return Outcome(values=values, runs=runs)
+
+
+def comparison(outcome: Outcome) -> list[tuple[str, str]]:
+    """E15's video: the report's LQR against the new controller settling first on the step.
+
+    Both on the true state (no noise), on the 0.2 -> 0.8 m step; ``(label, run name)`` pairs
+    for :meth:`~bbmujoco.study.definitions.Experiment.video_runs`.
+    """
+
+    def settling(name: str) -> float:
+        value = outcome.values[f"settle_{name}_state"]
+        return value if math.isfinite(value) else math.inf
+
+    best = min(E15_CONTROLLERS[1:], key=settling)
+    step = E15_CASES[0]
+    return [(name, run_key(name, step, "state")) for name in ("lqr", best)]

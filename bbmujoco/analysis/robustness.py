@@ -1,0 +1,284 @@
+"""Robustness measured on the machine: margins by bisection, and a parameter Monte Carlo.
+
+* :func:`measured_margins`: a gain k, then an extra delay, inserted at the plant input
+  (:class:`~bbmujoco.simulation.perturbed.PerturbedInput`); the loop *holds* when, after a
+  small step of the reference, it neither diverges nor loses the ball within the run
+  (:func:`holds`). The edges are found by bisection, bracketed from the linear prediction.
+* :func:`monte_carlo`: each controller, designed on the nominal machine, runs the
+  benchmark's 0.2 -> 0.8 m step on machines drawn from an
+  :class:`~bbmujoco.analysis.uncertainty.Uncertainty`, one draw per task on every core.
+  Draw ``i`` is the same machine whatever the number of processes, so the numbers are
+  bit-identical; Ctrl-C returns the draws finished so far.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from bbmujoco.analysis import benchmark
+from bbmujoco.analysis.margins import DELAY_SEARCH, GAIN_SEARCH, Margins
+from bbmujoco.analysis.metrics import run_metrics, step_metrics
+from bbmujoco.analysis.uncertainty import Uncertainty
+from bbmujoco.errors import SimulationDiverged
+from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.simulation.loop import simulate
+from bbmujoco.simulation.models import make_plant
+from bbmujoco.simulation.perturbed import PerturbedInput
+from bbmujoco.simulation.plant import Plant
+from bbmujoco.simulation.reference import Reference
+from bbmujoco.workers import in_order
+from controllers import Controller
+
+#: The small step the margins are measured on, m (from, to).
+HOLD_STEP = (0.5, 0.55)
+#: How long a perturbed loop must hold the ball, s.
+HOLD_DURATION = 30.0
+#: The last stretch of a run in which the error must stay below the step, s.
+HOLD_WINDOW = 5.0
+#: The ball's motion over the last window may exceed that of the window before by this
+#: factor plus this much (m) before it counts as growing: a slow divergence, caught before
+#: it reaches the step's size (the floor ignores the encoder's tiny limit cycles).
+GROWTH, GROWTH_FLOOR = 1.05, 1e-3
+#: The benchmark case of the parameter study.
+MC_CASE = "step-0.2-0.8"
+
+
+def holds(
+    plant: Plant,
+    controller: Controller,
+    gain: float = 1.0,
+    delay: float = 0.0,
+    *,
+    about: float = 0.0,
+    duration: float = HOLD_DURATION,
+) -> bool:
+    """Whether the loop still holds the ball with ``gain`` and ``delay`` (s) at the input.
+
+    The gain scales the voltage about ``about`` (V; see
+    :class:`~bbmujoco.simulation.perturbed.PerturbedInput`). The loop holds when the run
+    does not diverge, the ball stays on the beam, the gear stays short of top dead centre
+    (|theta| < pi/2), and over the last :data:`HOLD_WINDOW` s the ball moves over less than
+    the step's size and not more than over the window before (:data:`GROWTH`): it comes to
+    rest somewhere, not into a growing swing or drift. No voltage limit: the linear
+    prediction has none.
+    """
+    r0, r_ref = HOLD_STEP
+    try:
+        run = simulate(
+            PerturbedInput(plant, gain, delay, about),
+            controller,
+            [0.0, 0.0, r0, 0.0],
+            duration,
+            reference=Reference.constant(r_ref),
+        )
+    except SimulationDiverged:
+        return False
+    if not (math.isnan(run.t_ball_off) and np.all(np.isfinite(run.x))):
+        return False
+    end = run.t[-1]
+    last = run.x[run.t >= end - HOLD_WINDOW, 2]
+    before = run.x[(run.t >= end - 2 * HOLD_WINDOW) & (run.t < end - HOLD_WINDOW), 2]
+    swing, swing_before = np.ptp(last), np.ptp(before)
+    growing = swing > GROWTH * swing_before + GROWTH_FLOOR
+    return bool(np.abs(run.x[:, 0]).max() < math.pi / 2 and swing < abs(r_ref - r0) and not growing)
+
+
+def _edge(holds_at: Callable[[float], bool], inside: float, outside: float, rtol: float) -> float:
+    """The boundary between ``inside`` (holds) and ``outside`` (does not), by bisection.
+
+    Geometric midpoints (gains, delays: relative resolution ``rtol``); 0 is never a midpoint.
+    """
+    while abs(outside - inside) > rtol * max(abs(inside), abs(outside)):
+        mid = math.sqrt(inside * outside) if inside > 0 else 0.5 * (inside + outside)
+        inside, outside = (mid, outside) if holds_at(mid) else (inside, mid)
+    return 0.5 * (inside + outside)
+
+
+def _boundary(
+    holds_at: Callable[[float], bool], nominal: float, guess: float, limit: float, rtol: float
+) -> float:
+    """The first value from ``nominal`` toward ``limit`` at which the loop stops holding.
+
+    Bracketed around the linear prediction ``guess`` (a factor 1.3 each side, widened by 1.5
+    while it still holds); NaN if the loop still holds at ``limit``.
+    """
+    up = limit > nominal
+    widen = 1.5 if up else 1 / 1.5
+    guess = guess if math.isfinite(guess) and guess > 0 else (nominal * widen or 0.05)
+    inside = guess / 1.3 if up else guess * 1.3
+    if (inside > nominal) != up or not holds_at(inside):
+        inside = nominal
+    outside = guess * 1.3 if up else guess / 1.3
+    while holds_at(outside):
+        inside, outside = outside, outside * widen
+        if (outside > limit) == up:
+            return math.nan
+    return _edge(holds_at, inside, outside, rtol)
+
+
+def measured_gains(
+    plant: Plant,
+    controller: Controller,
+    predicted: Margins,
+    *,
+    about: float = 0.0,
+    duration: float = HOLD_DURATION,
+    rtol: float = 0.01,
+) -> tuple[float, float]:
+    """The input gains (down, up) at which the loop stops holding the ball, on ``plant``.
+
+    The gain scales the voltage about ``about`` (V): 0 for ``k u``, the trim voltage for
+    the linear loop's ``u0 + k (u - u0)``. 0 or inf where none was found within 1e-3 or
+    1e3; NaN if the nominal loop does not hold.
+    """
+    if not holds(plant, controller, duration=duration):
+        return math.nan, math.nan
+
+    def with_gain(k: float) -> bool:
+        return holds(plant, controller, gain=k, about=about, duration=duration)
+
+    down = _boundary(with_gain, 1.0, predicted.gain_down, GAIN_SEARCH[0], rtol)
+    up = _boundary(with_gain, 1.0, predicted.gain_up, GAIN_SEARCH[1], rtol)
+    return (0.0 if math.isnan(down) else down), (math.inf if math.isnan(up) else up)
+
+
+def measured_delay(
+    plant: Plant,
+    controller: Controller,
+    predicted: Margins,
+    *,
+    duration: float = HOLD_DURATION,
+    rtol: float = 0.01,
+) -> float:
+    """The extra input delay (s) at which the loop stops holding the ball, on ``plant``.
+
+    Resolved to ``rtol`` of it or one physics step, whichever is coarser; inf where none
+    was found within :data:`~bbmujoco.analysis.margins.DELAY_SEARCH` s.
+    """
+
+    def with_delay(tau: float) -> bool:
+        return holds(plant, controller, delay=tau, duration=duration)
+
+    guess = predicted.delay if math.isfinite(predicted.delay) else 0.05
+    delay = _boundary(with_delay, 0.0, guess, DELAY_SEARCH, max(rtol, plant.timestep / guess))
+    return math.inf if math.isnan(delay) else delay
+
+
+@dataclass(frozen=True)
+class DrawResult:
+    """One controller on one drawn machine, on the 0.2 -> 0.8 m step.
+
+    Attributes
+    ----------
+    stable : bool
+        The ball stayed on the beam, the run did not diverge and the gear stayed short of
+        top dead centre.
+    settle : float
+        Settling time into the benchmark's band, s (NaN if it never settles).
+    ss_error : float
+        Mean r - r_ref over the last 2 s, m.
+    mu_required : float
+        The largest friction ratio the ball used (NaN if not measured).
+    """
+
+    stable: bool
+    settle: float
+    ss_error: float
+    mu_required: float
+
+
+def run_draw(
+    names: Sequence[str], nominal: BallBeamParams, uncertainty: Uncertainty, seed: int, index: int
+) -> tuple[BallBeamParams, dict[str, DrawResult]]:
+    """Draw machine ``index`` and run each controller of ``names`` on it (one task)."""
+    p = uncertainty.draw(nominal, seed, index)
+    plant = make_plant("mujoco", p)
+    case = benchmark.CASES[MC_CASE]
+    (step,) = case.steps
+    results = {}
+    for name in names:
+        controller = benchmark.make_controller(name, None, nominal)  # designed on the nominal
+        try:
+            run = benchmark.run_on(case, plant, controller)
+        except SimulationDiverged:
+            results[name] = DrawResult(False, math.nan, math.nan, math.nan)
+            continue
+        m = run_metrics(run)
+        s = step_metrics(run.t, run.x[:, 2], step.r_from, step.r_to, step.t, step.t_end)
+        mu = run.meta["mu_required"]
+        results[name] = DrawResult(
+            stable=m.bounded,
+            settle=float(s.settling_time),
+            ss_error=float(m.ss_error),
+            mu_required=math.nan if mu is None else float(mu),
+        )
+    return p, results
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """The parameter study's draws, in order.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The controllers.
+    params : list of BallBeamParams
+        The drawn machines, draw 0 first.
+    results : list of dict
+        Per draw, each controller's :class:`DrawResult`.
+    requested : int
+        Draws asked for; ``len(params)`` is smaller if the study was interrupted.
+    """
+
+    names: tuple[str, ...]
+    params: list[BallBeamParams]
+    results: list[dict[str, DrawResult]]
+    requested: int
+
+    @property
+    def interrupted(self) -> bool:
+        """Whether fewer draws finished than were asked for."""
+        return len(self.params) < self.requested
+
+    def column(self, name: str, field: str) -> np.ndarray:
+        """One field of one controller's results over the draws."""
+        return np.array([getattr(r[name], field) for r in self.results], dtype=float)
+
+    def stable_share(self, name: str) -> float:
+        """Share of the draws on which ``name`` held the ball."""
+        return float(self.column(name, "stable").mean()) if self.results else math.nan
+
+
+def monte_carlo(
+    names: Sequence[str],
+    nominal: BallBeamParams,
+    draws: int,
+    *,
+    seed: int = 0,
+    jobs: int = 1,
+    uncertainty: Uncertainty | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> MonteCarlo:
+    """Run ``names`` on ``draws`` seeded machines, ``jobs`` processes at once.
+
+    Ctrl-C stops the pool and returns the draws finished so far (see
+    :attr:`MonteCarlo.interrupted`).
+    """
+    uncertainty = uncertainty or Uncertainty()
+    uncertainty.check(nominal)
+    tasks = [(tuple(names), nominal, uncertainty, seed, i) for i in range(draws)]
+    params, results = [], []
+    try:
+        for p, result in in_order(run_draw, tasks, jobs, "the parameter study"):
+            params.append(p)
+            results.append(result)
+            if progress:
+                progress(len(results), draws)
+    except KeyboardInterrupt:
+        pass
+    return MonteCarlo(tuple(names), params, results, draws)
