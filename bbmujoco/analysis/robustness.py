@@ -41,8 +41,10 @@ HOLD_DURATION = 30.0
 HOLD_WINDOW = 5.0
 #: The ball's motion over the last window may exceed that of the window before by this
 #: factor plus this much (m) before it counts as growing: a slow divergence, caught before
-#: it reaches the step's size (the floor ignores the encoder's tiny limit cycles).
-GROWTH, GROWTH_FLOOR = 1.05, 1e-3
+#: it reaches the step's size. The floor, a fifth of the step, passes the LQG's limit
+#: cycle of a few mm (the encoder's quantization and the ultrasonic's resolution), whose
+#: swing changes from window to window by 1-2 mm.
+GROWTH, GROWTH_FLOOR = 1.05, 0.01
 #: The benchmark case of the parameter study.
 MC_CASE = "step-0.2-0.8"
 

@@ -26,6 +26,17 @@ FigureBuilder = Callable[[Outcomes, Path, str], list[Path]]
 LABEL = {"ode": "analytic", "mujoco": "MuJoCo"}
 
 
+def _finish(fig: Any, title: str, out: Path) -> Path:
+    """Title ``fig``, lay it out, write it to ``out`` and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def compare_models(
     run_name: str, title: str, with_linear: str | None = None, **kw: Any
 ) -> FigureBuilder:
@@ -66,12 +77,7 @@ def motor(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
         ax.set_title(f"{inertia} motor inertia")
         ax.grid(True, alpha=0.3)
         ax.legend()
-    fig.suptitle(f"{exp_id}: the motor alone on a 4 V step")
-    fig.tight_layout()
-    out = folder / f"{exp_id}.png"
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return [out]
+    return [_finish(fig, f"{exp_id}: the motor alone on a 4 V step", folder / f"{exp_id}.png")]
 
 
 def trim_curve(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
@@ -227,12 +233,13 @@ def robustness(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
     ax.set_ylabel("s")
     ax.set_title(f"{v['mc_draws']:.0f} drawn machines, 0.2 → 0.8 m")
     ax.legend(fontsize=8)
-    fig.suptitle(f"{exp_id}: robustness at the plant input and to the parameters (MuJoCo)")
-    fig.tight_layout()
-    out = folder / f"{exp_id}.png"
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return [out]
+    return [
+        _finish(
+            fig,
+            f"{exp_id}: robustness at the plant input and to the parameters (MuJoCo)",
+            folder / f"{exp_id}.png",
+        )
+    ]
 
 
 def slip(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
@@ -264,9 +271,6 @@ def slip(outcomes: Outcomes, folder: Path, exp_id: str) -> list[Path]:
     right.set_title("the friction the ball uses (MuJoCo)")
     right.legend(fontsize=8)
     right.grid(True, alpha=0.3)
-    fig.suptitle(f"{exp_id}: how close the ball comes to slipping")
-    fig.tight_layout()
-    out = folder / f"{exp_id}.png"
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return [out]
+    return [
+        _finish(fig, f"{exp_id}: how close the ball comes to slipping", folder / f"{exp_id}.png")
+    ]

@@ -13,6 +13,7 @@ from bbmujoco.analysis.design import Design, design
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.batch import make_batch
 from bbmujoco.simulation.models import make_plant
+from bbmujoco.simulation.plant import Plant
 from bbmujoco.simulation.run import Run
 from bbmujoco.study.closed_loop import step_run
 from bbmujoco.study.definitions import STATE_NAMES, Outcome, Quantity
@@ -76,14 +77,19 @@ def noise_level_spread(p: BallBeamParams, model: str, quick: bool) -> Outcome:
         values[f"std_theta_deg_{tag}"] = math.degrees(math.sqrt(mc.covariance[0, 0]))
         values[f"std_u_{tag}"] = mc.std_u
         values[f"saturated_{tag}"] = mc.saturated_fraction
-        runs[f"noise_{tag}"] = step_run(
-            plant,
-            d.state_feedback(),
-            0.5,
-            0.5,
-            10.0,
-            saturation=p.rated_voltage,
-            noise=noise,
-            seed=12,
-        )
+        runs[f"noise_{tag}"] = noise_run(plant, d, noise)
     return Outcome(values, runs)
+
+
+def noise_run(plant: Plant, d: Design, noise: float) -> Run:
+    """E12's run: the report's regulator at mid-beam for 10 s under ``noise``, seed 12, 4 V."""
+    return step_run(
+        plant,
+        d.state_feedback(),
+        0.5,
+        0.5,
+        10.0,
+        saturation=plant.params.rated_voltage,
+        noise=noise,
+        seed=12,
+    )

@@ -25,6 +25,7 @@ from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.study.closed_loop import step_run
 from bbmujoco.study.definitions import Outcome, Quantity
+from bbmujoco.study.noise import noise_run
 
 #: Tilts of the still-beam check, rad.
 TILTS = (0.01, 0.03, 0.1, 0.3)
@@ -61,16 +62,7 @@ def slip_margin(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     d = design(plant, 0.5)
     runs = {
         "lqr_step": step_run(plant, d.state_feedback(), 0.2, 0.8, 15.0, saturation=p.rated_voltage),
-        "noise_10pct": step_run(
-            plant,
-            d.state_feedback(),
-            0.5,
-            0.5,
-            10.0,
-            saturation=p.rated_voltage,
-            noise=0.1,
-            seed=12,
-        ),
+        "noise_10pct": noise_run(plant, d, 0.1),
     }
     for name, run in runs.items():
         mu = run.meta["mu_required"]
@@ -128,4 +120,3 @@ def per_experiment(results: dict[str, dict[str, Outcome]]) -> list[str]:
             f"{MU_STATIC_STEEL_ALUMINIUM / mu:.3g} |"
         )
     return [*lines, ""]
-
