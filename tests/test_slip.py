@@ -50,8 +50,9 @@ def test_an_analytic_run_has_no_friction_to_measure(params):
 def test_a_ball_off_the_beam_uses_no_friction(params):
     run = simulate(make_plant("mujoco", params), constant(3.0), [0.0, 0.0, 0.9, 0.0], 3.0)
     assert not math.isnan(run.t_ball_off)
-    later = run.t > run.t_ball_off + 0.3  # fallen clear of the beam's end
-    assert np.all(np.isnan(run.extra["mu"][later]))
+    # past the end it rolls over the beam's edge, then falls: nothing is recorded
+    assert np.all(np.isnan(run.extra["mu"][run.t >= run.t_ball_off]))
+    assert run.meta["mu_required"] < 0.05
 
 
 def test_the_machines_own_ball_needs_its_own_inertias_share(params):

@@ -55,8 +55,8 @@ def constant(voltage: float) -> ConstantVoltage:
 def required_friction(mu: NDArray[np.float64]) -> float | None:
     """The smallest friction coefficient for which the ball never slips: max |f_t| / f_n.
 
-    ``mu`` is the run's ``mu`` series; None where nothing was measured (an analytic run,
-    or a ball that never pressed on the beam).
+    ``mu`` is the run's ``mu`` series, NaN where the ball is past an end of the beam; None
+    where nothing was measured (an analytic run, or a ball that never pressed on the beam).
     """
     measured = mu[np.isfinite(mu)]
     return float(measured.max()) if measured.size else None
@@ -162,6 +162,7 @@ def simulate(
     w_log = stepper.held_noise(n)  # the sample held at each control instant
     w_log[-1] = 0.0  # nothing is held after the last sample
     mu_log = np.array(mu)
+    mu_log[off] = math.nan  # over an end the ball rolls over the beam's edge, not along it
     extra = {"r_ref": r_ref, "y": np.array(y), "w": w_log, "mu": mu_log}
     if x_hat:  # the controller keeps a state estimate
         extra["x_hat"] = np.array(x_hat)
