@@ -112,14 +112,17 @@ def test_the_perturbed_input_refuses_bad_values(params, kw, message):
 @pytest.mark.xdist_group("margins")
 def test_the_report_lqr_margins_measured_on_mujoco_agree_with_the_prediction(mujoco_design, loops):
     """Bisection on 30 s MuJoCo runs, the gain about the resting voltage as in the linear
-    loop: gain margins within 10 %, delay margin within 15 % of the exact prediction."""
+    loop: the upper gain margin within 10 %, the delay margin within 15 % of the exact
+    prediction. The lower margin within 15 %: near it the slowest closed-loop mode has a
+    time constant of 20 s or more (the spectral radius at 0.9 k_down is 1.0005 per period),
+    so a 30 s run tells a stable loop from an unstable one only to about 10 %."""
     plant, d = mujoco_design
     predicted = lin.periodic_margins(loops["lqr"][1])
     controller = d.state_feedback()
     rest = d.lin.u0  # the LQR rests near its design trim after the 5 cm step
     down, up = rob.measured_gains(plant, controller, predicted, about=rest, rtol=0.02)
     assert up == pytest.approx(predicted.gain_up, rel=0.10)
-    assert down == pytest.approx(predicted.gain_down, rel=0.10)
+    assert down == pytest.approx(predicted.gain_down, rel=0.15)
     delay = rob.measured_delay(plant, controller, predicted, rtol=0.02)
     assert delay == pytest.approx(predicted.delay, rel=0.15)
 
