@@ -37,11 +37,17 @@ MC_CONTROLLERS = BUILT_IN
 MC_DRAWS = {True: 3, False: 48}
 #: Controllers measured on MuJoCo (quick, full), hold duration (s) and resolution.
 MEASURED = {True: (("lqr", "lqg"), 10.0, 0.1), False: (MARGIN_CONTROLLERS, 30.0, 0.01)}
-#: The margins in the table: key, label, scale from SI.
+#: Continuous-time LQR's guaranteed margins, shown beside the LQR's predicted ones.
+GUARANTEES = {
+    "gain_down": "≤ 1/2 (continuous LQR)",
+    "gain_up": "∞ (continuous LQR)",
+    "phase_deg": "≥ 60 (continuous LQR)",
+}
+#: The margins in the table: key, label.
 MARGINS = (
-    ("gain_down", "lower gain margin k", 1.0),
-    ("gain_up", "upper gain margin k", 1.0),
-    ("delay_ms", "delay margin, ms", 1e3),
+    ("gain_down", "lower gain margin k"),
+    ("gain_up", "upper gain margin k"),
+    ("delay_ms", "delay margin, ms"),
 )
 
 
@@ -144,23 +150,17 @@ def quantities() -> tuple[Quantity, ...]:
         ("meas", "MuJoCo, gain about the resting voltage"),
     )
     for name in MARGIN_CONTROLLERS:
-        for key, label, _ in MARGINS:
+        for key, label in MARGINS:
             for source, source_label in sources:
-                published = (
-                    "1/2 .. ∞ (continuous LQR)" if (name, key) == ("lqr", "gain_up") else "—"
-                )
+                shown = GUARANTEES.get(key, "—") if (name, source) == ("lqr", "pred") else "—"
                 rows.append(
-                    Quantity(
-                        f"{source}_{name}_{key}",
-                        f"{name}: {label}, {source_label}",
-                        published if source == "pred" else "—",
-                    )
+                    Quantity(f"{source}_{name}_{key}", f"{name}: {label}, {source_label}", shown)
                 )
         rows.append(
             Quantity(
                 f"pred_{name}_phase_deg",
                 f"{name}: phase margin, deg (python-control)",
-                "60 (continuous LQR)" if name == "lqr" else "—",
+                GUARANTEES["phase_deg"] if name == "lqr" else "—",
             )
         )
         rows.append(Quantity(f"pred_{name}_disk", f"{name}: disk margin α (python-control)", "—"))
