@@ -26,5 +26,3 @@ def progress_bar(fraction: float, label: str, width: int = 30) -> None:
         sys.stderr.write("\n")
         del _last_drawn[label]
     sys.stderr.flush()
-
-

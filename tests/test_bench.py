@@ -47,8 +47,9 @@ def test_bench_quick_json():
     # the env runs the closed loop's very run with more Python around it: an env that
     # skipped physics would be several times faster (the claimed bound, 1.5, is measured
     # on a quiet machine, not asserted on a loaded one)
-    assert rates["env_over_closed_loop_time"] == rates["closed_loop_steps_per_s"] / (
-        rates["env_steps_per_s"]
+    assert (
+        rates["env_over_closed_loop_time"]
+        == rates["closed_loop_steps_per_s"] / (rates["env_steps_per_s"])
     )
     assert 0.7 < rates["env_over_closed_loop_time"] < 4.0
     # the rig as built against the machine without it, measured side by side

@@ -366,7 +366,15 @@ def test_a_diverging_simulation_says_so_in_one_line(tmp_path, model):
     """MuJoCo's own warning reaches our one line; nothing lands in the working folder."""
     volts = "1e5" if model == "mujoco" else "1e9"  # 1e5 V: MuJoCo's accelerations blow up
     res = run_cli(
-        "simulate", "--model", model, "--voltage", volts, "--duration", "1", "--out", "div.npz",
+        "simulate",
+        "--model",
+        model,
+        "--voltage",
+        volts,
+        "--duration",
+        "1",
+        "--out",
+        "div.npz",
         cwd=tmp_path,
     )
     assert res.returncode == 1

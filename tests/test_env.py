@@ -218,8 +218,9 @@ def test_render_draws_the_machine_and_the_readme_example_runs(tmp_path):
     section = readme.split("## The Gymnasium environment", 1)[1]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     assert len(code.strip().splitlines()) <= 12
-    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=300
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     assert (tmp_path / "frame.png").stat().st_size > 1000
 

@@ -49,8 +49,16 @@ def _fresh_venv(where: Path) -> Path:
 
 def _trim_from_an_empty_folder(python: Path, folder: Path) -> None:
     folder.mkdir()
-    res = _run(str(python.parent / "bbmujoco"), "trim", "--model", "mujoco", "--r", "0.5",
-               "--json", cwd=folder)
+    res = _run(
+        str(python.parent / "bbmujoco"),
+        "trim",
+        "--model",
+        "mujoco",
+        "--r",
+        "0.5",
+        "--json",
+        cwd=folder,
+    )
     assert json.loads(res.stdout)["u0"] == pytest.approx(PUBLISHED_U0, rel=1e-3)
     where = _run(str(python), "-c", "import bbmujoco; print(bbmujoco.__file__)", cwd=folder)
     assert Path(where.stdout.strip()).is_relative_to(python.parent.parent)  # not the checkout
@@ -61,8 +69,13 @@ def test_a_built_wheel_installs_and_runs_anywhere(source, tmp_path):
     _run(*PIP, "wheel", "--no-deps", "--no-build-isolation", "-w", str(tmp_path), str(source))
     (wheel,) = tmp_path.glob("bbmujoco-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for name in ("bbmujoco/mjcf/ballbeam.xml", "bbmujoco/mjcf/scene.xml", "bbmujoco/py.typed",
-                 "controllers/py.typed", "bbmujoco/cli/app.py"):
+    for name in (
+        "bbmujoco/mjcf/ballbeam.xml",
+        "bbmujoco/mjcf/scene.xml",
+        "bbmujoco/py.typed",
+        "controllers/py.typed",
+        "bbmujoco/cli/app.py",
+    ):
         assert name in names
     python = _fresh_venv(tmp_path / "venv")
     _run(*PIP, "--python", str(python), "install", "--no-deps", "--no-index", str(wheel))
@@ -71,6 +84,14 @@ def test_a_built_wheel_installs_and_runs_anywhere(source, tmp_path):
 
 def test_pip_install_dot_runs_anywhere(source, tmp_path):
     python = _fresh_venv(tmp_path / "venv")
-    _run(*PIP, "--python", str(python), "install", "--no-deps", "--no-build-isolation", ".",
-         cwd=source)
+    _run(
+        *PIP,
+        "--python",
+        str(python),
+        "install",
+        "--no-deps",
+        "--no-build-isolation",
+        ".",
+        cwd=source,
+    )
     _trim_from_an_empty_folder(python, tmp_path / "empty")

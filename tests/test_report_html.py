@@ -20,7 +20,9 @@ def _study(quick_study: Path) -> Path:
 def test_the_html_report_holds_the_markdowns_content(quick_study):
     out = _study(quick_study)
     markdown, html = (out / "report.md").read_text(), (out / "report.html").read_text()
-    assert html.count("<table>") == markdown.count("|---|---|") == len(EXPERIMENTS) + 2
+    separators = re.findall(r"^\|(?:-+\|)+$", markdown, re.MULTILINE)  # one per table
+    # every experiment's table, E17's table of every experiment and the benchmark's
+    assert html.count("<table>") == len(separators) == len(EXPERIMENTS) + 2
     figures = re.findall(r"\]\((figures/[^)]+\.png)\)", markdown)
     videos = re.findall(r"\]\((videos/[^)]+\.mp4)\)", markdown)
     assert re.findall(r'<img src="([^"]+)"', html) == figures

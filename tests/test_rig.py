@@ -68,7 +68,7 @@ def test_the_physics_is_the_same_with_and_without_the_rig(monkeypatch, params):
         mujoco.mj_fullM(m, d, full)
         lin = linearize(plant, 0.5)
         found[name] = (full, lin.u0, lin.A, lin.B)
-        assert np.abs(full).min() >= 0 and np.abs(lin.A).max() > 1  # a real model
+        assert np.all(np.diag(full) > 0) and np.abs(lin.A).max() > 1  # a real model
         ngeom = found.setdefault("ngeom", {})
         ngeom[name] = m.ngeom
     assert found["ngeom"]["bare"] < found["ngeom"]["machine"] < found["ngeom"]["scene"]

@@ -82,7 +82,7 @@ class _Recorder:
         self.params, self.timestep, self.applied = params, 0.001, []
 
     def reset(self, x0, voltage=0.0):
-        self.applied = []
+        self.applied, self.reset_voltage = [], voltage
 
     def advance(self, voltage, nsteps):
         self.applied += [voltage] * nsteps
@@ -91,12 +91,13 @@ class _Recorder:
 def test_the_perturbed_input_scales_and_delays_each_command(params):
     rec = _Recorder(params)
     plant = PerturbedInput(rec, gain=2.0, delay=0.013, about=0.5)
-    plant.reset(np.zeros(4), 1.0)  # held before any command arrives: 0.5 + 2 (1 - 0.5)
+    plant.reset(np.zeros(4), 0.2)  # held before any command arrives: 0.5 + 2 (0.2 - 0.5)
+    assert rec.reset_voltage == pytest.approx(-0.1)
     for volts in (1.0, 2.0, 3.0):
         plant.advance(volts, 10)
     # command j (at step 10 j) arrives at step 10 j + 13: 1 V -> 1.5 V at 13, 2 V -> 3.5 V at 23
-    expected = [1.5] * 23 + [3.5] * 7
-    assert rec.applied == expected
+    expected = [-0.1] * 13 + [1.5] * 10 + [3.5] * 7
+    np.testing.assert_allclose(rec.applied, expected, rtol=0, atol=1e-15)
     assert plant.delay == pytest.approx(0.013)
 
 
@@ -138,8 +139,8 @@ def test_the_report_lqg_upper_gain_margin_measured_on_mujoco_agrees(params, mujo
 
 def test_the_nominal_loop_holds_and_a_far_too_strong_one_does_not(mujoco_design):
     plant, d = mujoco_design
-    assert rob.holds(plant, d.state_feedback(), duration=10.0)
-    assert not rob.holds(plant, d.state_feedback(), gain=40.0, about=d.lin.u0, duration=10.0)
+    assert rob.holds(plant, d.state_feedback(), duration=15.0)
+    assert not rob.holds(plant, d.state_feedback(), gain=40.0, about=d.lin.u0, duration=15.0)
 
 
 # --- the parameter study -----------------------------------------------------------------
@@ -268,3 +269,24 @@ def test_the_verdict_is_computed_from_the_numbers():
 def test_is_hollow_tells_the_two_balls_apart(params):
     hollow = dataclasses.replace(params, ball_inertia=HOLLOW * params.ball_mass * 0.015 * 0.015)
     assert Uncertainty.is_hollow(hollow) and not Uncertainty.is_hollow(params)
+
+
+def test_a_hold_too_short_to_compare_two_windows_is_refused(mujoco_design):
+    plant, d = mujoco_design
+    with pytest.raises(UserError, match="at least 15 s"):
+        rob.holds(plant, d.state_feedback(), duration=5.0)
+
+
+def test_a_relative_beam_inertia_range_is_about_the_centre_of_mass(tmp_path):
+    """The default's own range on the command line is accepted, not an impossible beam."""
+    out = tmp_path / "mc.npz"
+    cmd = [sys.executable, "-m", "bbmujoco", "montecarlo", "--draws", "1", "--jobs", "1"]
+    cmd += ["--controllers", "lqr", "--range", "beam_inertia=0.7:1.3", "--out", str(out)]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    with np.load(out) as z:
+        import json
+
+        meta = json.loads(str(z["meta"]))
+        assert meta["finished"] == 1 and z["params"].shape == (1, len(meta["param_names"]))
+        assert "beam_inertia" in meta["param_names"] and "motor_inertia" not in meta["param_names"]

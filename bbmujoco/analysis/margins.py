@@ -214,8 +214,7 @@ def _delayed_inputs(loop: SampledLoop, delay: float) -> tuple[int, NDArray, NDAr
     if s == 0.0:  # whole periods: the model's own hold
         return q, loop.model.Gamma.copy(), old
     new[:N_STATES] = zoh(A, B, dt - s)[1][:, 0] if dt - s > 0 else 0.0
-    if s > 0:
-        old[:N_STATES] = (scipy.linalg.expm(A * (dt - s)) @ zoh(A, B, s)[1])[:, 0]
+    old[:N_STATES] = (scipy.linalg.expm(A * (dt - s)) @ zoh(A, B, s)[1])[:, 0]
     return q, new, old
 
 

@@ -23,7 +23,7 @@ from bbmujoco.analysis import benchmark
 from bbmujoco.analysis.margins import DELAY_SEARCH, GAIN_SEARCH, Margins
 from bbmujoco.analysis.metrics import run_metrics, step_metrics
 from bbmujoco.analysis.uncertainty import Uncertainty
-from bbmujoco.errors import SimulationDiverged
+from bbmujoco.errors import SimulationDiverged, UserError
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
@@ -45,6 +45,8 @@ HOLD_WINDOW = 5.0
 #: cycle of a few mm (the encoder's quantization and the ultrasonic's resolution), whose
 #: swing changes from window to window by 1-2 mm.
 GROWTH, GROWTH_FLOOR = 1.05, 0.01
+#: The shortest hold: the step's transient (5 s) and the two windows compared, s.
+MIN_HOLD_DURATION = 3 * HOLD_WINDOW
 #: The benchmark case of the parameter study.
 MC_CASE = "step-0.2-0.8"
 
@@ -68,6 +70,11 @@ def holds(
     rest somewhere, not into a growing swing or drift. No voltage limit: the linear
     prediction has none.
     """
+    if duration < MIN_HOLD_DURATION:
+        raise UserError(
+            f"a hold must last at least {MIN_HOLD_DURATION:g} s (the step's transient and two "
+            f"{HOLD_WINDOW:g} s windows to compare), got {duration:g}"
+        )
     r0, r_ref = HOLD_STEP
     try:
         run = simulate(
@@ -112,8 +119,10 @@ def _boundary(
     widen = 1.5 if up else 1 / 1.5
     guess = guess if math.isfinite(guess) and guess > 0 else (nominal * widen or 0.05)
     inside = guess / 1.3 if up else guess * 1.3
-    if (inside > nominal) != up or not holds_at(inside):
+    if (inside > nominal) != up:
         inside = nominal
+    elif not holds_at(inside):  # the edge is nearer than predicted: between it and nominal
+        return _edge(holds_at, nominal, inside, rtol)
     outside = guess * 1.3 if up else guess / 1.3
     while holds_at(outside):
         inside, outside = outside, outside * widen
@@ -159,13 +168,16 @@ def measured_delay(
     """The extra input delay (s) at which the loop stops holding the ball, on ``plant``.
 
     Resolved to ``rtol`` of it or one physics step, whichever is coarser; inf where none
-    was found within :data:`~bbmujoco.analysis.margins.DELAY_SEARCH` s.
+    was found within :data:`~bbmujoco.analysis.margins.DELAY_SEARCH` s; NaN if the nominal
+    loop does not hold.
     """
+    if not holds(plant, controller, duration=duration):
+        return math.nan
 
     def with_delay(tau: float) -> bool:
         return holds(plant, controller, delay=tau, duration=duration)
 
-    guess = predicted.delay if math.isfinite(predicted.delay) else 0.05
+    guess = predicted.delay if math.isfinite(predicted.delay) and predicted.delay > 0 else 0.05
     delay = _boundary(with_delay, 0.0, guess, DELAY_SEARCH, max(rtol, plant.timestep / guess))
     return math.inf if math.isnan(delay) else delay
 
@@ -265,11 +277,13 @@ def monte_carlo(
     jobs: int = 1,
     uncertainty: Uncertainty | None = None,
     progress: Callable[[int, int], None] | None = None,
+    keep_partial: bool = True,
 ) -> MonteCarlo:
     """Run ``names`` on ``draws`` seeded machines, ``jobs`` processes at once.
 
-    Ctrl-C stops the pool and returns the draws finished so far (see
-    :attr:`MonteCarlo.interrupted`).
+    Ctrl-C stops the pool; with ``keep_partial`` it returns the draws finished so far (see
+    :attr:`MonteCarlo.interrupted`), otherwise it goes on up (a study must not carry on
+    with fewer draws than it says).
     """
     uncertainty = uncertainty or Uncertainty()
     uncertainty.check(nominal)
@@ -282,5 +296,6 @@ def monte_carlo(
             if progress:
                 progress(len(results), draws)
     except KeyboardInterrupt:
-        pass
+        if not keep_partial:
+            raise
     return MonteCarlo(tuple(names), params, results, draws)

@@ -37,9 +37,10 @@ def tilted_beam_friction(
 ) -> float:
     """The mean |f_t| / f_n of a ball released at rest on the beam held still at ``alpha``.
 
-    The ball starts at 80 % of the beam (it rolls toward the pivot for alpha > 0, rad) and
-    rolls for ``duration`` s; the mean is over the time after the contact's first
-    ``settle`` s. MuJoCo's native motor holds nothing: the gear and lever hang free.
+    The ball starts at 80 % of the beam for alpha > 0 (rad; it rolls toward the pivot),
+    at 20 % for alpha < 0, and rolls for ``duration`` s; the mean is over the time from
+    ``settle`` s after the release, once the contact has settled. MuJoCo's native motor
+    holds nothing: the gear and lever hang free.
     """
     spec = build_spec(p, motor="native")
     spec.delete(spec.equality("loop_closure"))

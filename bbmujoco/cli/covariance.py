@@ -26,17 +26,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     a.add_design(p)
     p.add_argument("--noise", type=a.finite, default=0.01, help="motor noise, fraction of 4 V")
     p.add_argument("--seed", type=a.integer(0), default=0, help="seed of the runs' noise")
-    p.add_argument(
-        "--runs", type=a.integer(2, a.MAX_RUNS), default=128, help="Monte Carlo runs"
-    )
+    p.add_argument("--runs", type=a.integer(2, a.MAX_RUNS), default=128, help="Monte Carlo runs")
     p.add_argument("--duration", type=a.duration, default=40.0, help="length of each run, s")
     p.add_argument("--settle", type=a.finite, default=5.0, help="discarded start, s (>= 0)")
     p.add_argument(
         "--wave", type=a.integer(1, a.MAX_RUNS), default=64, help="runs stepped together"
     )
-    p.add_argument(
-        "--threads", type=a.integer(0, 256), default=0, help="threads (0: all cores)"
-    )
+    p.add_argument("--threads", type=a.integer(0, 256), default=0, help="threads (0: all cores)")
     a.add_json(p)
     p.set_defaults(func=run)
 

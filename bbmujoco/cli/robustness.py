@@ -14,6 +14,7 @@ import json
 import math
 import os
 import sys
+from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -29,14 +30,15 @@ from bbmujoco.analysis.uncertainty import (
 from bbmujoco.cli import arguments as a
 from bbmujoco.errors import UserError
 from bbmujoco.files import atomic_file
-from bbmujoco.machine.params import load_params
+from bbmujoco.machine.params import BallBeamParams, load_params
 
 if TYPE_CHECKING:
     from bbmujoco.analysis.robustness import MonteCarlo
 
 RANGE_HELP = (
-    "NAME=LOW:HIGH, factors of the nominal value (NAME=LOW:HIGH:abs for absolute values); "
-    "repeat for each parameter; replaces the default ranges of the parameters it names"
+    "NAME=LOW:HIGH, factors of the nominal value (NAME=LOW:HIGH:abs for absolute values; "
+    "beam_inertia's factors apply about its centre of mass); repeat for each parameter; "
+    "replaces the default ranges of the parameters it names"
 )
 
 
@@ -63,7 +65,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--measure", action="store_true", help="also measure them on MuJoCo by bisection"
     )
-    p.add_argument("--duration", type=a.positive, default=30.0, help="hold time, s")
+    p.add_argument("--duration", type=a.positive, default=30.0, help="hold time, s (at least 15)")
     a.add_params(p)
     a.add_json(p)
     p.set_defaults(func=run_margins)
@@ -104,10 +106,9 @@ def _number(value: float) -> float | None:
 def run_margins(args: argparse.Namespace) -> int:
     """Print the predicted (and measured) margins of each controller."""
     from bbmujoco.analysis import margins as lin
-    from bbmujoco.analysis import robustness as rob
     from bbmujoco.analysis.catalog import build
     from bbmujoco.simulation.models import make_plant
-    from bbmujoco.study.robustness import MARGIN_CONTROLLERS, linear_loops
+    from bbmujoco.study.robustness import MARGIN_CONTROLLERS, linear_loops, measure
 
     p = load_params(args.params)
     plant = make_plant("mujoco", p)
@@ -120,10 +121,10 @@ def run_margins(args: argparse.Namespace) -> int:
             "exact": periodic,
         }
         if args.measure:
-            controller = build(name, plant)
-            down, up = rob.measured_gains(plant, controller, periodic, duration=args.duration)
-            delay = rob.measured_delay(plant, controller, periodic, duration=args.duration)
-            row["measured"] = lin.Margins(down, up, math.nan, delay)
+            about_rest, _ = measure(
+                plant, build(name, plant), periodic, args.duration, 0.01, whole_voltage=False
+            )
+            row["measured"] = about_rest
         rows[name] = row
     if args.json:
         out = {
@@ -152,19 +153,18 @@ def _uncertainty(args: argparse.Namespace) -> Uncertainty:
     """The default uncertainty with the command line's ranges (checked on construction)."""
     bounds = dict(DEFAULT_BOUNDS)
     for name, low, high, absolute in args.range:
-        bounds[name] = Bounds(low, high, relative=not absolute)
+        # a relative beam-inertia range is about the centre of mass, as the default's
+        centroidal = name == "beam_inertia" and not absolute
+        bounds[name] = Bounds(low, high, relative=not absolute, centroidal=centroidal)
     share = DEFAULT_HOLLOW_SHARE if args.hollow_share is None else args.hollow_share
     return Uncertainty(bounds, share)
 
 
-def _save(path: Path, mc: MonteCarlo, seed: int) -> None:
+def _save(path: Path, mc: MonteCarlo, nominal: BallBeamParams, seed: int) -> None:
     """Every finished draw: its parameters and each controller's results, and the meta."""
-    names = sorted({k for q in mc.params for k, v in vars(q).items() if isinstance(v, float)})
-    arrays = {
-        "params": np.array([[getattr(q, k) for k in names] for q in mc.params]).reshape(
-            -1, len(names)
-        ),
-    }
+    names = [f.name for f in fields(nominal) if isinstance(getattr(nominal, f.name), float)]
+    table = [[getattr(q, k) for k in names] for q in mc.params]
+    arrays = {"params": np.array(table, dtype=float).reshape(len(table), len(names))}
     for c in mc.names:
         for field in ("stable", "settle", "ss_error", "mu_required"):
             arrays[f"{c}_{field}"] = mc.column(c, field)
@@ -201,7 +201,7 @@ def run_montecarlo(args: argparse.Namespace) -> int:
         progress=progress,
     )
     if args.out:
-        _save(args.out, mc, args.seed)
+        _save(args.out, mc, p, args.seed)
     summary = {}
     for c in mc.names:
         settle = mc.column(c, "settle")

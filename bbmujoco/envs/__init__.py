@@ -14,9 +14,7 @@ Importing this package registers the environment; it needs the ``gym`` extra
 try:
     import gymnasium
 except ImportError as exc:  # the optional extra is missing: say how to get it
-    raise ImportError(
-        "bbmujoco.envs needs Gymnasium: pip install 'bbmujoco[gym]'"
-    ) from exc
+    raise ImportError("bbmujoco.envs needs Gymnasium: pip install 'bbmujoco[gym]'") from exc
 
 from bbmujoco.envs.adapter import ControllerPolicy
 from bbmujoco.envs.ball_beam import BallBeamEnv

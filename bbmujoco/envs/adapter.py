@@ -6,8 +6,9 @@ each step the instant's :class:`~controllers.Observation` (the true state from `
 as :func:`~bbmujoco.simulation.loop.simulate` hands it; the encoder reading; the ultrasonic
 reading if one arrived), the reference from the observation and the voltage applied over
 the period just ended (``info["voltage"]``). Its action is the command over the rated
-voltage, clipped to [-1, 1], in float64: the env holds ``action x rated voltage``, which is
-then the saturated command to the last bit, as in ``simulate``.
+voltage, clipped to [-1, 1], in float64: the env holds ``action x rated voltage``, which
+is the saturated command to the last bit when, as for the rig's 4 V, the rated voltage is
+a power of two (in general to within a rounding, 1e-16 relative).
 
 Examples
 --------

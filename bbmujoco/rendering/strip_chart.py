@@ -2,8 +2,9 @@
 
 The traces are drawn with numpy into the RGB frame (top row first), so the chart costs a
 few small array operations per frame and a test can read it back: a :class:`Panel` maps a
-value to a pixel row and :class:`StripChart` a time to a pixel column. The last point of
-each trace is a dot just right of the plotting area, at the trace's current value. The
+value to a pixel row; the plotting area's columns span the last ``window`` seconds. The
+last point of each trace is a dot centred on the area's last column, at the trace's
+current value. The
 backdrop and the legend (each trace's name and current value, in its colour) are drawn by
 the renderer through MuJoCo's OpenGL before the frame is read back: :meth:`StripChart.box`
 and :meth:`StripChart.legend` give their places.
@@ -137,11 +138,6 @@ class StripChart:
     def box(self) -> Rect:
         """The chart's box (its backdrop), pixels."""
         return self._box
-
-    def column(self, t: NDArray[np.float64] | float, now: float) -> NDArray[np.float64]:
-        """Pixel column (fractional) of time ``t`` in the chart drawn at time ``now``."""
-        _, left, _, width = self.panels[0].rect
-        return left + (np.asarray(t, dtype=float) - (now - self.window)) / self.window * (width - 1)
 
     def legend(self, now: float) -> list[tuple[Rect, str, Colour]]:
         """Each trace's legend slot, text (with its value at ``now``) and colour."""

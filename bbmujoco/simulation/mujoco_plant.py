@@ -186,5 +186,3 @@ class MujocoPlant:
         mujoco.mjd_transitionFD(m, d, eps, True, A_full, B_full, None, None)
         E_pinv = np.linalg.pinv(E)
         return E_pinv @ A_full[: 2 * nv, : 2 * nv] @ E, E_pinv @ B_full[: 2 * nv]
-
-

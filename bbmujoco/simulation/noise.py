@@ -72,5 +72,3 @@ def noise_samples(
         return np.zeros(n_samples)
     sigma = math.sqrt(motor_noise_intensity(p, fraction) / NOISE_HOLD)
     return sigma * rng.standard_normal(n_samples)
-
-

@@ -63,9 +63,7 @@ def lqr_rho_sweep(
         runs: dict[str, Run] = {}
         for rho in rhos:
             d = design(plant, 0.5, q, rho)
-            run = step_run(
-                plant, d.state_feedback(), r0, r_ref, duration / (3 if quick else 1)
-            )
+            run = step_run(plant, d.state_feedback(), r0, r_ref, duration / (3 if quick else 1))
             key = _rho_key(rho)
             runs[f"rho{key}"] = run
             values[f"max_V_rho{key}"] = float(np.abs(run.u).max())

@@ -36,7 +36,7 @@ MC_CONTROLLERS = BUILT_IN
 #: Draws of the parameter study (quick, full).
 MC_DRAWS = {True: 3, False: 48}
 #: Controllers measured on MuJoCo (quick, full), hold duration (s) and resolution.
-MEASURED = {True: (("lqr", "lqg"), 10.0, 0.1), False: (MARGIN_CONTROLLERS, 30.0, 0.01)}
+MEASURED = {True: (("lqr", "lqg"), 15.0, 0.1), False: (MARGIN_CONTROLLERS, 30.0, 0.01)}
 #: Continuous-time LQR's guaranteed margins, shown beside the LQR's predicted ones.
 GUARANTEES = {
     "gain_down": "≤ 1/2 (continuous LQR)",
@@ -85,6 +85,32 @@ def _rest_voltage(plant: Plant, controller: Controller, duration: float) -> floa
     return float(run.u[run.t >= run.t[-1] - rob.HOLD_WINDOW].mean())
 
 
+def measure(
+    plant: Plant,
+    controller: Controller,
+    predicted: lin.Margins,
+    duration: float,
+    rtol: float,
+    *,
+    whole_voltage: bool,
+) -> tuple[lin.Margins, tuple[float, float] | None]:
+    """The margins of ``controller`` measured on ``plant``, bracketed from ``predicted``.
+
+    Returns the gain margins about the resting voltage (the linear loop's perturbation)
+    with the delay margin, and with ``whole_voltage`` the gain margins (down, up) of the
+    gain on the whole voltage (which moves the trim too), else None.
+    """
+    rest = _rest_voltage(plant, controller, duration)
+    down, up = rob.measured_gains(
+        plant, controller, predicted, about=rest, duration=duration, rtol=rtol
+    )
+    delay = rob.measured_delay(plant, controller, predicted, duration=duration, rtol=rtol)
+    whole = None
+    if whole_voltage:
+        whole = rob.measured_gains(plant, controller, predicted, duration=duration, rtol=rtol)
+    return lin.Margins(down, up, math.nan, delay), whole
+
+
 def margins_and_parameters(p: BallBeamParams, model: str, quick: bool) -> Outcome:
     """E16 on ``model``: predicted margins; on MuJoCo also measured ones and the parameter study.
 
@@ -94,7 +120,7 @@ def margins_and_parameters(p: BallBeamParams, model: str, quick: bool) -> Outcom
     voltage) and ``meas_ku_{c}_*`` (MuJoCo, the gain on the whole voltage); per controller
     of the parameter study ``mc_{c}_stable`` (share), ``mc_{c}_settle_median``, ``_p90`` (s),
     ``mc_{c}_ss_mm_median``, ``_p90`` (|error|, mm), ``mc_{c}_mu_max``; and ``mc_draws``.
-    ``quick``: LQR and LQG measured (about the resting voltage only), 10 s holds, 10 %
+    ``quick``: LQR and LQG measured (about the resting voltage only), 15 s holds, 10 %
     resolution, 3 draws (else all three both ways, 30 s, 1 %, 48 draws).
     """
     plant = make_plant(model, p)
@@ -109,18 +135,14 @@ def margins_and_parameters(p: BallBeamParams, model: str, quick: bool) -> Outcom
         _put(values, f"exact_{name}", periodic)
         if model != "mujoco" or name not in measured:
             continue  # measured on the MuJoCo machine only (the ODE loop is slower)
-        controller = build(name, plant)
-        rest = _rest_voltage(plant, controller, duration)
-        down, up = rob.measured_gains(
-            plant, controller, periodic, about=rest, duration=duration, rtol=rtol
+        about_rest, whole = measure(
+            plant, build(name, plant), periodic, duration, rtol, whole_voltage=not quick
         )
-        delay = rob.measured_delay(plant, controller, periodic, duration=duration, rtol=rtol)
-        _put(values, f"meas_{name}", lin.Margins(down, up, math.nan, delay))
-        if not quick:  # the gain on the whole voltage, which moves the trim too
-            down, up = rob.measured_gains(plant, controller, periodic, duration=duration, rtol=rtol)
-            values[f"meas_ku_{name}_gain_down"], values[f"meas_ku_{name}_gain_up"] = down, up
+        _put(values, f"meas_{name}", about_rest)
+        if whole is not None:
+            values[f"meas_ku_{name}_gain_down"], values[f"meas_ku_{name}_gain_up"] = whole
     if model == "mujoco":
-        mc = rob.monte_carlo(MC_CONTROLLERS, p, MC_DRAWS[quick], seed=16)
+        mc = rob.monte_carlo(MC_CONTROLLERS, p, MC_DRAWS[quick], seed=16, keep_partial=False)
         values["mc_draws"] = len(mc.results)
         values["mc_hollow"] = float(np.mean([Uncertainty.is_hollow(q) for q in mc.params]))
         for name in MC_CONTROLLERS:
@@ -184,6 +206,7 @@ def quantities() -> tuple[Quantity, ...]:
             Quantity(
                 f"mc_{name}_ss_mm_p90", f"{name}: |steady-state error|, 90th percentile, mm", "—"
             ),
+            Quantity(f"mc_{name}_mu_max", f"{name}: largest friction used, |f_t|/f_n", "—"),
         ]
     rows.append(Quantity("mc_draws", "drawn machines", "—"))
     rows.append(Quantity("mc_hollow", "share with a hollow ball", "—"))
@@ -203,12 +226,8 @@ def verdict(results: dict[str, dict[str, Outcome]]) -> list[str]:
         ("measured delay margin (ms)", v["meas_lqg_delay_ms"], v["meas_lqr_delay_ms"], True),
         ("share of drawn machines held", v["mc_lqg_stable"], v["mc_lqr_stable"], True),
     ]
-    better = [
-        (label, a, b) for label, a, b, up in comparisons if (a > b if up else a < b) and a != b
-    ]
-    worse = [
-        (label, a, b) for label, a, b, up in comparisons if (a < b if up else a > b) and a != b
-    ]
+    better = [(label, a, b) for label, a, b, up in comparisons if (a > b if up else a < b)]
+    worse = [(label, a, b) for label, a, b, up in comparisons if (a < b if up else a > b)]
     if not better:
         word = "is not borne out: on no measure is LQG more robust than the LQR"
     elif not worse:

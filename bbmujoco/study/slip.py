@@ -20,7 +20,7 @@ from bbmujoco.analysis.slip import (
     rolling_friction,
     tilted_beam_friction,
 )
-from bbmujoco.analysis.uncertainty import HOLLOW
+from bbmujoco.analysis.uncertainty import HOLLOW, SOLID
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.study.closed_loop import step_run
@@ -29,14 +29,18 @@ from bbmujoco.study.noise import noise_run
 
 #: Tilts of the still-beam check, rad.
 TILTS = (0.01, 0.03, 0.1, 0.3)
-#: The balls of the still-beam check: name, J / (M R^2) (None: the machine's own, solid).
-BALLS = ("solid", "hollow")
+#: The balls of the still-beam check: spheres of the machine's ball's mass and radius.
+BALLS = {"solid": SOLID, "hollow": HOLLOW}
 
 
 def _ball(p: BallBeamParams, kind: str) -> BallBeamParams:
-    if kind == "solid":
-        return p
-    return dataclasses.replace(p, ball_inertia=HOLLOW * p.ball_mass * p.ball_radius * p.ball_radius)
+    """``p`` with a solid or hollow sphere's inertia, J = share M R^2.
+
+    The report's own J (9.99e-6 kg m^2) is 0.9 % above a solid sphere's, so the check
+    takes the sphere's, as the theory in the table does.
+    """
+    share = BALLS[kind]
+    return dataclasses.replace(p, ball_inertia=share * p.ball_mass * p.ball_radius * p.ball_radius)
 
 
 def slip_margin(p: BallBeamParams, model: str, quick: bool) -> Outcome:
