@@ -51,6 +51,9 @@ def test_bench_quick_json():
         rates["env_over_closed_loop_time"]
         == rates["closed_loop_steps_per_s"] / (rates["env_steps_per_s"])
     )
-    assert 0.7 < rates["env_over_closed_loop_time"] < 4.0
+    # a burst of the other worker's load on the closed loop's rounds has put the ratio at
+    # 0.57; the physics is about three quarters of the closed loop's period (it runs at
+    # 0.7-0.8x bare stepping), so an env that skipped it would come out near 0.25-0.3
+    assert 0.4 < rates["env_over_closed_loop_time"] < 4.0
     # the rig as built against the machine without it, measured side by side
     assert rates["render_fps_ratio"] == rates["render_fps"] / rates["render_fps_bare"]
