@@ -21,7 +21,7 @@ import numpy as np
 
 from bbmujoco.analysis import benchmark
 from bbmujoco.analysis.margins import DELAY_SEARCH, GAIN_SEARCH, Margins
-from bbmujoco.analysis.metrics import run_metrics, step_metrics
+from bbmujoco.analysis.metrics import BOUNDED_ANGLE, run_metrics, step_metrics
 from bbmujoco.analysis.uncertainty import Uncertainty
 from bbmujoco.errors import SimulationDiverged, UserError
 from bbmujoco.machine.params import BallBeamParams
@@ -93,7 +93,8 @@ def holds(
     before = run.x[(run.t >= end - 2 * HOLD_WINDOW) & (run.t < end - HOLD_WINDOW), 2]
     swing, swing_before = np.ptp(last), np.ptp(before)
     growing = swing > GROWTH * swing_before + GROWTH_FLOOR
-    return bool(np.abs(run.x[:, 0]).max() < math.pi / 2 and swing < abs(r_ref - r0) and not growing)
+    upright = np.abs(run.x[:, 0]).max() < BOUNDED_ANGLE
+    return bool(upright and swing < abs(r_ref - r0) and not growing)
 
 
 def _edge(holds_at: Callable[[float], bool], inside: float, outside: float, rtol: float) -> float:

@@ -19,7 +19,7 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 from numpy.typing import NDArray
 
-from bbmujoco.analysis.metrics import TRACKING_WEIGHT_R, TRACKING_WEIGHT_U
+from bbmujoco.analysis.metrics import tracking_cost
 from bbmujoco.envs.options import (
     ENV_ID,
     EPISODE_STEPS,
@@ -30,6 +30,7 @@ from bbmujoco.envs.options import (
 )
 from bbmujoco.envs.references import LEVELS, ReferenceCursor, fixed, random_steps
 from bbmujoco.errors import UserError
+from bbmujoco.machine.analytic import on_beam
 from bbmujoco.rendering.replay import Replayer, check_video_options
 from bbmujoco.simulation.mujoco_plant import MujocoPlant
 from bbmujoco.simulation.plant import steps_per
@@ -162,12 +163,12 @@ class BallBeamEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         a = float(action[0])
         if not math.isfinite(a):
             raise UserError(f"the action must be finite, got {a}")
-        error = stepper.state.item(2) - self._r_ref
+        r_now, r_ref = stepper.state.item(2), self._r_ref
         u = stepper.hold(a * self.voltage_scale)
-        cost = TRACKING_WEIGHT_R * error * error + TRACKING_WEIGHT_U * u * u
+        cost = float(tracking_cost(r_now, r_ref, u))
         r = stepper.advance().item(2)
         self._r_ref = self._reference.at(stepper.k * self.period)
-        off = not 0.0 <= r <= self.options.params.beam_length
+        off = not on_beam(self.options.params, r)
         reward = -cost - (self.options.failure_penalty if off else 0.0)
         return self._observe(), float(reward), off, False, self._info(u)
 
