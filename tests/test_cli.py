@@ -102,6 +102,22 @@ def test_version_prints_the_installed_version():
     assert res.stdout == f"bbmujoco {importlib.metadata.version('bbmujoco')}\n"
 
 
+@pytest.mark.parametrize("chosen, expected", [(None, "1"), ("3", "3")])
+def test_import_chooses_one_blas_thread_unless_the_user_chose(chosen, expected):
+    """docs/speed.md: one OpenBLAS thread per process, set before numpy loads it."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if chosen is not None:
+        env["OPENBLAS_NUM_THREADS"] = chosen
+    code = (
+        "import bbmujoco, os, sys; "
+        "print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules)"
+    )
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert res.stdout.split() == [expected, "False"], res.stderr
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
