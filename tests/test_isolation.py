@@ -8,7 +8,7 @@ import pytest
 from cli_runner import run_in_process
 from test_score import refused, without_timing
 
-from bbmujoco.analysis.benchmark import Limits, run_case
+from bbmujoco.analysis.benchmark import UNTIMED, Limits, Scoreboard, run_case
 from bbmujoco.analysis.benchmark.hidden import hidden_case, trajectory
 from bbmujoco.analysis.controller_spec import resolve
 from bbmujoco.machine.params import BallBeamParams, load_params
@@ -168,6 +168,21 @@ def test_a_controller_that_hangs_is_killed_at_the_case_limit(submission):
     score = run_case(spec, p, case, limits=Limits(case=10.0))
     assert score.failed and not score.finished
     assert score.reason == "no result within the case limit of 10 s (killed)"
+
+
+def test_untimed_keeps_the_process_and_drops_the_clock(submission):
+    """The study's own example runs UNTIMED: a slow command() is no miss, the board's limits
+    say none, and a bad voltage still fails its case."""
+    p = BallBeamParams()
+    case = hidden_case(trajectory(1, p, 0.54), p)  # 54 periods: four 0.3 s sleeps
+    slow = run_case(resolve(f"{submission}:Sleeps"), p, case, limits=UNTIMED)
+    assert not slow.failed and slow.misses == 0
+    assert UNTIMED.for_case(case.duration) == math.inf
+    nan = run_case(resolve(f"{submission}:Nan"), p, case, limits=UNTIMED)
+    assert nan.failed and "not a finite voltage" in nan.reason
+    assert Scoreboard(rows=(), cases=(), limits=UNTIMED).to_json()["limits"] == {
+        "period": None, "misses": 0, "case": None
+    }
 
 
 def test_the_table_gives_the_reasons(submission):

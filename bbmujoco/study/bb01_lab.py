@@ -212,6 +212,7 @@ def bb01_lab(p: BallBeamParams, model: str, quick: bool) -> Outcome:
             params=p,
             rig=RIG,
             cases=QUICK_CASES if quick else None,
+            limits=benchmark.UNTIMED,  # our own cascade: its numbers free of the machine's load
             jobs=1,
         )
         for name, row in zip(SCORED, board.rows, strict=True):

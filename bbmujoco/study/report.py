@@ -80,7 +80,9 @@ def _benchmark_section(board: benchmark.Scoreboard, p: BallBeamParams, rig: str)
         "## The tracking benchmark",
         "",
         f"`bbmujoco score` on every built-in controller and on {CASCADES[rig][1]} (a user's "
-        f"class, by `module:Class`), on MuJoCo under the {p.rated_voltage:g} V "
+        "class, by `module:Class`, each case in a process of its own but without the "
+        "wall-time limits, so that the study's numbers do not depend on the machine's load), "
+        f"on MuJoCo under the {p.rated_voltage:g} V "
         f"limit (cases: {', '.join(board.cases)}); docs/tracking.md describes the suite and "
         "metrics. Ts / bound is a step's settling time over its time-optimal bound; the "
         "worst overshoot and steady-state error are over the steps and the square wave.",
@@ -255,6 +257,7 @@ def reproduce(
             params=p,
             rig=rig,
             cases=QUICK_CASES if quick else None,
+            limits=benchmark.UNTIMED,  # the study's own example: numbers free of the load
             jobs=jobs or None,
             scheduler=scheduler,
         )

@@ -19,7 +19,7 @@ name or a user's ``module:Class`` or ``file.py:Class``.
 """
 
 from bbmujoco.analysis.benchmark.hidden import Trajectory, hidden_case
-from bbmujoco.analysis.benchmark.isolation import Limits
+from bbmujoco.analysis.benchmark.isolation import UNTIMED, Limits
 from bbmujoco.analysis.benchmark.results import CaseScore, ControllerScore, Scoreboard, StepScore
 from bbmujoco.analysis.benchmark.scoring import designed, run_case, score
 from bbmujoco.analysis.benchmark.suite import CASES, NOISY, SUITE, run_on
@@ -32,6 +32,7 @@ __all__ = [
     "CaseScore",
     "ControllerScore",
     "Limits",
+    "UNTIMED",
     "Scoreboard",
     "StepScore",
     "Trajectory",

@@ -10,11 +10,13 @@ limit is a deadline miss (the real rig would have missed that period); a case ma
 ``command()`` that raises or returns a voltage that is not a finite number ends its case,
 failed, the same way (:class:`Disqualified`). A process that exits without a result (an
 ``os._exit``, a crash) or outlives its limit fails its case too. Whatever a submission does,
-the board goes on.
+the board goes on. :data:`UNTIMED` keeps the process and drops the clock: the study scores its
+own example that way, so that its numbers do not depend on how busy the machine is.
 """
 
 from __future__ import annotations
 
+import math
 import multiprocessing
 import os
 import signal
@@ -25,7 +27,15 @@ from typing import Any
 
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
 
-__all__ = ["PERIOD_FACTOR", "STARTUP", "Disqualified", "Limits", "WorkerLost", "call_isolated"]
+__all__ = [
+    "PERIOD_FACTOR",
+    "STARTUP",
+    "UNTIMED",
+    "Disqualified",
+    "Limits",
+    "WorkerLost",
+    "call_isolated",
+]
 
 #: Default limit per ``command()``: this many control periods (the grading machine is not
 #: the rig's real-time target; ``--period-limit`` sets the rig's own 10 ms).
@@ -70,6 +80,11 @@ class Limits:
         return STARTUP + round(duration / CONTROL_PERIOD) * self.period
 
 
+#: No wall-time limits (each case still in a process of its own, its voltages still checked):
+#: for code the caller trusts, whose score must not depend on the machine's load.
+UNTIMED = Limits(period=math.inf, case=math.inf)
+
+
 def _child(sender: Any, func: Callable[..., Any], args: tuple) -> None:
     """In the isolated process: send ``func(*args)`` back; Ctrl-C is the parent's.
 
@@ -84,7 +99,7 @@ def _child(sender: Any, func: Callable[..., Any], args: tuple) -> None:
 
 
 def call_isolated(func: Callable[..., Any], args: tuple, timeout: float) -> Any:
-    """``func(*args)`` in a spawned process of its own, killed after ``timeout`` s.
+    """``func(*args)`` in a spawned process of its own, killed after ``timeout`` s (inf: never).
 
     ``func`` and ``args`` must pickle, and so must the result.
 
@@ -100,7 +115,7 @@ def call_isolated(func: Callable[..., Any], args: tuple, timeout: float) -> Any:
     process.start()
     sender.close()  # the child holds the only sending end: its exit means end of file
     try:
-        if not receiver.poll(timeout):
+        if not receiver.poll(None if math.isinf(timeout) else timeout):
             raise WorkerLost(f"no result within the case limit of {timeout:g} s (killed)")
         try:
             result = receiver.recv()

@@ -342,7 +342,10 @@ class Scoreboard:
                 "r_high": _json_number(self.rule.r_high),
             },
             "trajectory": self.trajectory,
-            "limits": asdict(self.limits),
+            "limits": {  # no limit (inf) as null
+                k: None if v is None or math.isinf(v) else v
+                for k, v in asdict(self.limits).items()
+            },
             "cases": list(self.cases),
             "leaderboard": leaderboard,
             "controllers": [r.to_json() for r in self.rows],
