@@ -30,6 +30,14 @@ rad/s, m, m/s; input ``u`` = motor voltage, V), and then from a steady-state tar
   ``x_0``, which no move can change). They hold at the MPC's sample instants (to OSQP's
   tolerance); between them the gear angle can overshoot a little (0.026 rad past a
   1.3 rad limit in an aggressive 0.6 m step on the linear model).
+* **When the angle bound cannot be met.** A gear already past ``theta_max``, or moving
+  toward it too fast to stop in one period (on a machine that is not the model: a weaker
+  motor brakes less than planned), leaves the hard problem without a solution. The MPC
+  then solves the same problem with the angle bound softened: each predicted angle may
+  exceed it by ``e_k`` (rad) at a cost ``theta_penalty * e_k^2``, so the plan brings the
+  gear back as fast as the voltage allows and goes on tracking. Such a solve is counted.
+  The hard problem is solved first every period, so a run that never meets an unreachable
+  bound is the hard MPC's, bit for bit.
 * **Offset-free tracking.** Each MPC period the disturbance estimate is updated from the
   one-step prediction error ``e = x - (Ad x_prev + Bd (u_prev + d))``, where ``u_prev`` is
   the average voltage the loop reports it applied over the last MPC period, by its
@@ -40,14 +48,17 @@ rad/s, m, m/s; input ``u`` = motor voltage, V), and then from a steady-state tar
 * **Solver.** OSQP's sparse formulation: the predicted states and the moves are all
   decision variables, the dynamics are equality rows, the matrices are set up once in the
   constructor; each solve only updates the bound vectors and warm-starts from the previous
-  plan shifted by one step (its tail extended by the LQR law). A solve that fails (an
-  infeasible or otherwise unsolved problem) is counted and the previous plan's next move
-  is applied instead; one that reaches the iteration limit is counted and used.
+  plan shifted by one step (its tail extended by the LQR law). A period whose problems
+  both fail (the softened one is always feasible, so only a numerical failure) is
+  counted and the unconstrained LQR law from the measured state is applied, clipped: a
+  feedback, where the previous plan's next move would be open loop from a state the plan
+  did not foresee. A solve that reaches the iteration limit is counted and used.
 """
 
 import math
 import time
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -122,6 +133,9 @@ class LinearMpc(Controller):
         Voltage limit, V (> 0): ``|u| <= u_max`` on every move.
     theta_max : float
         Gear-angle limit, rad (> 0): ``|theta| <= theta_max`` at every predicted state.
+    theta_penalty : float
+        Weight of the squared excess over ``theta_max`` when the bound cannot be met,
+        1/rad^2 (> 0; see the module's notes).
     max_iter : int
         OSQP iteration limit per solve, >= 1.
     disturbance_gain : float
@@ -150,6 +164,7 @@ class LinearMpc(Controller):
         horizon: int = 80,
         u_max: float = 4.0,
         theta_max: float = 1.3,
+        theta_penalty: float = 1e3,
         max_iter: int = 4000,
         disturbance_gain: float = 0.2,
         tolerance: float = 1e-4,
@@ -169,6 +184,7 @@ class LinearMpc(Controller):
         N = count(horizon, "horizon", 1)
         self._u_max = positive_scalar(u_max, "u_max")
         self._theta_max = positive_scalar(theta_max, "theta_max")
+        theta_penalty = positive_scalar(theta_penalty, "theta_penalty")
         max_iter = count(max_iter, "max_iter", 1)
         gain = finite_scalar(disturbance_gain, "disturbance_gain")
         if not 0.0 <= gain <= 1.0:
@@ -204,7 +220,9 @@ class LinearMpc(Controller):
         rhs[:N_STATES, 1] = -Bd / period
         self._target_map = np.linalg.solve(M, rhs)  # columns: per m of r_ref, per V of d
 
-        self._setup_qp(Qd, Nd[:, 0], float(Rd[0, 0]), max_iter, tolerance, bool(polish))
+        self._setup_qp(
+            Qd, Nd[:, 0], float(Rd[0, 0]), theta_penalty, max_iter, tolerance, bool(polish)
+        )
         self._max_iter = max_iter
         self.reset(self._x_lin)
 
@@ -215,17 +233,20 @@ class LinearMpc(Controller):
         Qd: NDArray[np.float64],
         Nd: NDArray[np.float64],
         Rd: float,
+        theta_penalty: float,
         max_iter: int,
         tolerance: float,
         polish: bool,
     ) -> None:
-        """Build the sparse QP in the deviations from the target, and set OSQP up on it.
+        """Build the sparse QPs in the deviations from the target, and set OSQP up on them.
 
         Variables ``z = [dx_0, ..., dx_N, du_0, ..., du_{N-1}]``; OSQP minimizes
         ``z^T H z / 2`` with ``H`` twice the stage and terminal weights, subject to
         ``l <= C z <= u`` with rows: the dynamics (``-dx_0 = -dx_meas``,
         ``Ad dx_k + Bd du_k - dx_{k+1} = 0``), then ``theta`` of ``dx_1 ... dx_N``, then
-        ``du_0 ... du_{N-1}``.
+        ``du_0 ... du_{N-1}``. The softened problem appends the excesses
+        ``e_1 ... e_N`` to ``z``, weighted ``theta_penalty``, and its angle rows bound
+        ``theta_k - e_k``; its bounds are the same vectors.
         """
         n, N = N_STATES, self._N
         nx = n * (N + 1)
@@ -271,6 +292,16 @@ class LinearMpc(Controller):
         self._prob = _osqp().OSQP()
         self._prob.setup(H, np.zeros(self._nz), C, self._lower, self._upper, **self._settings)
 
+        excess = sp.vstack(
+            [sp.csc_matrix((nx, N)), -eye_N, sp.csc_matrix((N, N))], format="csc"
+        )
+        H_soft = sp.block_diag([H, 2.0 * theta_penalty * eye_N], format="csc")
+        C_soft = sp.hstack([C, excess], format="csc")
+        self._soft = _osqp().OSQP()
+        self._soft.setup(
+            H_soft, np.zeros(self._nz + N), C_soft, self._lower, self._upper, **self._settings
+        )
+
     # -- properties ---------------------------------------------------------------------
 
     @property
@@ -313,7 +344,7 @@ class LinearMpc(Controller):
             ``x_0 ... x_N`` (SI units) from the instant of the last solve.
         voltages : ndarray, shape (horizon,)
             The planned moves, V (the first is the one applied, unless a solve failed: then
-            the plan is the previous one shifted).
+            the plan is the previous one shifted, and the LQR law was applied).
         """
         if self._plan_x is None:
             return None
@@ -343,10 +374,12 @@ class LinearMpc(Controller):
         self._solve_times: list[float] = []
         self._solve_iterations: list[int] = []
         self._limit_hits = 0
+        self._softened = 0
         self._failures = 0
-        # a fresh solver state: OSQP's first rho and a zero start (so runs are reproducible)
-        self._prob.update_settings(rho=_RHO0)
-        self._prob.warm_start(x=np.zeros(self._nz), y=np.zeros(self._m))
+        # fresh solver states: OSQP's first rho and a zero start (so runs are reproducible)
+        for prob, size in ((self._prob, self._nz), (self._soft, self._nz + self._N)):
+            prob.update_settings(rho=_RHO0)
+            prob.warm_start(x=np.zeros(size), y=np.zeros(self._m))
 
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """Return the voltage to hold over the coming control period, V.
@@ -400,14 +433,17 @@ class LinearMpc(Controller):
         Returns
         -------
         dict
-            ``mpc_solves`` (int), ``mpc_iteration_limit_share`` (the fraction of solves
-            that reached ``max_iter``, 0 if none ran) and ``mpc_failed_solves`` (int: the
-            solves whose plan was replaced by the previous one).
+            ``mpc_solves`` (int: the MPC periods solved), ``mpc_iteration_limit_share``
+            (the fraction of them whose plan reached ``max_iter``, 0 if none ran),
+            ``mpc_softened_solves`` (int: those whose hard problem had no solution and whose
+            plan is the softened problem's) and ``mpc_failed_solves`` (int: those where
+            both failed and the LQR law was applied).
         """
         solves = len(self._solve_times)
         return {
             "mpc_solves": solves,
             "mpc_iteration_limit_share": self._limit_hits / solves if solves else 0.0,
+            "mpc_softened_solves": self._softened,
             "mpc_failed_solves": self._failures,
         }
 
@@ -431,6 +467,7 @@ class LinearMpc(Controller):
         self._prob.update(l=lower, u=upper)
 
         shifted = self._shifted_plan(x, x_s, u_s)
+        z0 = None
         if shifted is not None:
             plan_x, plan_u = shifted
             z0 = np.concatenate([(plan_x - x_s).ravel(), plan_u - u_s])
@@ -438,30 +475,44 @@ class LinearMpc(Controller):
 
         start = time.perf_counter()
         result = self._prob.solve(raise_error=False)
+        iterations = int(result.info.iter)
+        if not self._solved(result):  # the angle bound cannot be met: soften it
+            self._soft.update(l=lower, u=upper)
+            if z0 is not None:
+                theta = z0[I_THETA + n : nx : n] + theta_offset
+                excess = theta - np.clip(theta, -self._theta_max, self._theta_max)
+                self._soft.warm_start(x=np.r_[z0, excess], y=self._shifted_duals())
+            result = self._soft.solve(raise_error=False)
+            iterations += int(result.info.iter)
+            self._softened += self._solved(result)
         self._solve_times.append(time.perf_counter() - start)
+        self._solve_iterations.append(iterations)
         info = result.info
-        self._solve_iterations.append(int(info.iter))
         if info.iter >= self._max_iter or info.status_val == self._max_iter_status:
             self._limit_hits += 1
 
-        z = result.x
-        if info.status_val in self._usable and z is not None and np.all(np.isfinite(z)):
+        if self._solved(result):
+            z = result.x
             self._plan_x = z[:nx].reshape(N + 1, n) + x_s
-            self._plan_u = z[nx:] + u_s
+            self._plan_u = z[nx : nx + N] + u_s
             self._y = np.array(result.y)
             u = self._u_lin + float(self._plan_u[0])
-        else:
+        else:  # feedback: the unconstrained law from the measured state
             self._failures += 1
-            if shifted is None:  # no plan yet: the unconstrained law
-                u = self._u_lin + u_s - float(self._lqr.K @ dx0)
-            else:
+            if shifted is not None:  # the next solve warm-starts from the shifted plan
                 self._plan_x, self._plan_u = shifted
                 self._y = self._shifted_duals()
-                u = self._u_lin + float(self._plan_u[0])
+            u = self._u_lin + u_s - float(self._lqr.K @ dx0)
         u = min(max(u, -self._u_max), self._u_max)
         if not math.isfinite(u):
             raise DesignError(f"the MPC voltage is not finite for x = {(x + self._x_lin).tolist()}")
         return u
+
+    def _solved(self, result: Any) -> bool:
+        """Whether an OSQP result's solution is used: a usable status, a finite ``x``."""
+        z = result.x
+        usable = result.info.status_val in self._usable
+        return usable and z is not None and bool(np.all(np.isfinite(z)))
 
     def _shifted_plan(
         self, x: NDArray[np.float64], x_s: NDArray[np.float64], u_s: float

@@ -166,6 +166,7 @@ def test_warm_start_beats_a_cold_start(hard):
     assert hard.diagnostics() == {
         "mpc_solves": 2,
         "mpc_iteration_limit_share": 0.0,
+        "mpc_softened_solves": 0,
         "mpc_failed_solves": 0,
     }
 
@@ -183,26 +184,46 @@ def test_solves_every_period_and_holds_in_between(hard):
     assert hard.diagnostics()["mpc_solves"] == 1
 
 
-def test_infeasible_problem_falls_back_to_the_plan(hard):
+#: The gear spinning at 20 rad/s at 1.2 rad: no voltage stops it before 1.75 rad.
+WILD = np.array([1.2, 20.0, 0.5, 0.0])
+
+
+def test_an_angle_bound_out_of_reach_is_softened(hard):
     x, u0 = steady_state(0.5)
     hard.reset(x)
-    for _ in range(6):
+    for _ in range(10):
         hard.command(Observation(state=x), 0.7, u0)
-    plan = hard.prediction[1].copy()
-    # the gear spinning at 60 rad/s at 1.2 rad: no voltage keeps it under 1.3 rad in 0.05 s
-    wild = np.array([1.2, 60.0, 0.5, 0.0])
-    for _ in range(4):
-        hard.command(Observation(state=x), 0.7, u0)
-    u = hard.command(Observation(state=wild), 0.7, u0)
-    assert u == pytest.approx(min(max(plan[1], -4.0), 4.0))
-    assert hard.diagnostics()["mpc_failed_solves"] == 1
-    fresh = mpc()  # no plan yet: the LQR law, clipped
-    assert fresh.command(Observation(state=wild), 0.7, u0) == -4.0
-    assert fresh.diagnostics() == {
-        "mpc_solves": 1,
+    u = hard.command(Observation(state=WILD), 0.7, u0)
+    assert u == -4.0  # the hardest braking, where the hard problem has no plan at all
+    states, _ = hard.prediction
+    assert states[1, 0] > 1.3 + 0.4  # the bound cannot hold at the next samples
+    assert np.max(np.abs(states[4:, 0])) <= 1.3 + 2e-3  # and is back within it in 0.2 s
+    assert hard.diagnostics() == {
+        "mpc_solves": 3,
         "mpc_iteration_limit_share": 0.0,
-        "mpc_failed_solves": 1,
+        "mpc_softened_solves": 1,
+        "mpc_failed_solves": 0,
     }
+    fresh = mpc()  # no plan to warm-start from: the same
+    assert fresh.command(Observation(state=WILD), 0.7, u0) == pytest.approx(-4.0, abs=1e-3)
+    assert fresh.diagnostics()["mpc_softened_solves"] == 1
+
+
+def test_a_failed_solve_applies_the_lqr_law(monkeypatch):
+    """Both problems unsolved (made so here): feedback from the measured state, clipped,
+    not the last plan's next move (open loop from a state it did not foresee)."""
+    controller = mpc(disturbance_gain=0.0)  # the target stays put while the state does
+    x_s, u_s = steady_state(0.7)
+    x = x_s + np.array([0.02, -0.05, 0.01, 0.005])
+    controller.reset(x)
+    for _ in range(5):
+        controller.command(Observation(state=x), 0.7, u_s)
+    planned = controller.prediction[1][1]
+    monkeypatch.setattr(controller, "_usable", frozenset())  # no status counts as solved
+    u = controller.command(Observation(state=x), 0.7, u_s)
+    assert u == pytest.approx(u_s - controller.lqr.K @ (x - x_s), abs=1e-9)
+    assert abs(u - planned) > 0.1
+    assert controller.diagnostics()["mpc_failed_solves"] == 1
 
 
 def test_iteration_limit_is_counted_and_its_solution_used():
@@ -225,6 +246,7 @@ def test_iteration_limit_is_counted_and_its_solution_used():
         ({"horizon": 2.5}, "horizon must be an integer >= 1"),
         ({"theta_max": 0.0}, "theta_max must be > 0"),
         ({"theta_max": -1.0}, "theta_max must be > 0"),
+        ({"theta_penalty": 0.0}, "theta_penalty must be > 0"),
         ({"u_max": 0.0}, "u_max must be > 0"),
         ({"u_max": float("nan")}, "u_max must be a finite number"),
         ({"q": (1.0, 0.0, -4.0, 0.0)}, "q entries must be >= 0"),

@@ -6,9 +6,13 @@ import pytest
 from cli_runner import run_in_process
 
 from bbmujoco.analysis import benchmark
-from bbmujoco.analysis.benchmark import scoring
+from bbmujoco.analysis.benchmark import scoring, suite
 from bbmujoco.analysis.controller_spec import resolve
 from bbmujoco.analysis.metrics import run_metrics, step_metrics
+from bbmujoco.analysis.uncertainty import Uncertainty
+from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.simulation.loop import simulate
+from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.run import Run
 
 NEW = ("tvlqr", "scheduled", "mpc")
@@ -140,3 +144,32 @@ def test_a_reused_built_in_scores_as_a_fresh_one(name, params):
     benchmark.run_case(spec, params, "square")  # leaves the controller elsewhere
     again = benchmark.run_case(spec, params, "step-0.5-0.3+noise")
     assert (again.J, again.ss_error, again.max_theta) == (fresh.J, fresh.ss_error, fresh.max_theta)
+
+
+def _torque_per_volt(p: BallBeamParams) -> float:
+    """The gear's torque per volt, ``eta K_t / R``, N m/V."""
+    return p.gearbox_efficiency * p.motor_torque_constant / p.winding_resistance
+
+
+@pytest.mark.parametrize(("index", "weaker"), [(18, True), (45, False)])
+def test_the_mpc_holds_the_drawn_machines_it_once_lost(index, weaker, params):
+    """Draws 18 and 45 of the parameter study's seed 16 (docs/robustness.md): a motor with
+    0.61 and 1.44 times the nominal torque per volt. The MPC, designed on the nominal
+    machine, planned the gear onto its 1 rad bound; it overshot, the hard problem had no
+    solution, and the stale plan let the gear through 90 degrees by 0.31 and 0.41 s."""
+    p = Uncertainty().draw(params, 16, index)
+    ratio = _torque_per_volt(p) / _torque_per_volt(params)
+    assert ratio < 0.65 if weaker else ratio > 1.4  # still the machine described
+    controller = resolve("mpc").build(make_plant(suite.PLANT, params))
+    case = benchmark.CASES["step-0.2-0.8"]
+    run = simulate(
+        make_plant(suite.PLANT, p),
+        controller,
+        [0.0, 0.0, case.r0, 0.0],
+        1.0,
+        reference=case.reference,
+        saturation=p.rated_voltage,
+    )
+    assert abs(run.x[:, 0]).max() < 1.25  # was 1.79 and 47 rad
+    diagnostics = controller.diagnostics()
+    assert diagnostics["mpc_softened_solves"] >= 1 and diagnostics["mpc_failed_solves"] == 0
