@@ -21,7 +21,10 @@ __all__ = ["DynamicsMap"]
 class DynamicsMap:
     """A model's derivative and Jacobian over a grid of gear angles and ball positions.
 
-    All at rest (``theta_dot = r_dot = 0``). Interpolated with cubic splines in both axes.
+    All at rest (``theta_dot = r_dot = 0``), with the derivative's curvature in the gear rate
+    (the linkage's and the beam's centripetal terms, which a Jacobian at rest misses: the
+    derivative at a gear rate ``w`` is ``f0 + A x + B u + C w^2``). Interpolated with cubic
+    splines in both axes.
 
     Attributes
     ----------
@@ -35,6 +38,9 @@ class DynamicsMap:
         State Jacobian, 1/s.
     B : ndarray, shape (m, n, 4)
         Voltage Jacobian.
+    C : ndarray, shape (m, n, 4), optional
+        Half the derivative's second derivative in ``theta_dot``, per (rad/s)^2 (default
+        zeros: a model without such terms).
     """
 
     theta: NDArray[np.float64]
@@ -42,6 +48,7 @@ class DynamicsMap:
     f0: NDArray[np.float64]
     A: NDArray[np.float64]
     B: NDArray[np.float64]
+    C: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         theta, r = np.array(self.theta, dtype=float), np.array(self.r, dtype=float)
@@ -52,11 +59,15 @@ class DynamicsMap:
         f0 = finite_array(self.f0, "f0", (m, n, N_STATES))
         A = finite_array(self.A, "A", (m, n, N_STATES, N_STATES))
         B = finite_array(np.reshape(self.B, (m, n, -1)), "B", (m, n, N_STATES))
+        C = np.zeros((m, n, N_STATES)) if self.C is None else self.C
+        C = finite_array(C, "C", (m, n, N_STATES))
         values = np.concatenate([f0, A.reshape(m, n, -1), B], axis=2)
         interpolate = RegularGridInterpolator((theta, r), values, method="cubic")
-        for name, value in (("theta", theta), ("r", r), ("f0", f0), ("A", A), ("B", B)):
+        curvature = RegularGridInterpolator((theta, r), C, method="cubic")
+        for name, value in (("theta", theta), ("r", r), ("f0", f0), ("A", A), ("B", B), ("C", C)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_interpolate", interpolate)
+        object.__setattr__(self, "_curvature", curvature)
 
     def evaluate(
         self, theta: ArrayLike, r: ArrayLike
@@ -72,3 +83,9 @@ class DynamicsMap:
         f0 = values[:, :N_STATES]
         A = values[:, N_STATES : N_STATES + n2].reshape(-1, N_STATES, N_STATES)
         return f0, A, values[:, N_STATES + n2 :]
+
+    def curvature(self, theta: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+        """Return ``C`` (k, 4) at ``k`` points, per (rad/s)^2, clamped onto the grid."""
+        theta = np.clip(np.asarray(theta, dtype=float), self.theta[0], self.theta[-1])
+        r = np.clip(np.asarray(r, dtype=float), self.r[0], self.r[-1])
+        return self._curvature(np.column_stack([theta, r]))

@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 from cli_runner import run_in_process
 
@@ -9,11 +10,14 @@ from bbmujoco.analysis import benchmark
 from bbmujoco.analysis.benchmark import scoring, suite
 from bbmujoco.analysis.controller_spec import resolve
 from bbmujoco.analysis.metrics import run_metrics, step_metrics
+from bbmujoco.analysis.model_map import dynamics_map
 from bbmujoco.analysis.uncertainty import Uncertainty
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.run import Run
+from controllers import RigModel
+from controllers.estimation.extended import ModelResidual
 
 NEW = ("tvlqr", "scheduled", "mpc")
 
@@ -173,3 +177,18 @@ def test_the_mpc_holds_the_drawn_machines_it_once_lost(index, weaker, params):
     assert abs(run.x[:, 0]).max() < 1.25  # was 1.79 and 47 rad
     diagnostics = controller.diagnostics()
     assert diagnostics["mpc_softened_solves"] >= 1 and diagnostics["mpc_failed_solves"] == 0
+
+
+def test_the_extended_prediction_has_the_gear_rate_squared_terms(params):
+    """The tracking controllers' filter model, at a gear turning as in a move, against
+    MuJoCo's accelerations. Without the map's curvature in the gear rate, its ball
+    acceleration was 0.07 m/s^2 off at 10 rad/s, a third of the ball's largest. The points
+    are nodes of a small map, so the splines add nothing."""
+    plant = make_plant(suite.PLANT, params)
+    dynamics = dynamics_map(plant, (-1.0, -0.5, 0.0, 0.5, 1.0), (0.3, 0.45, 0.6, 0.8), 0.7)
+    A, B = plant.jacobian(np.array([0.0, 0.0, 0.5, 0.0]), 0.7)  # the accelerations ignore it
+    sensors = {"Sw": 1.0, "var_theta": 1.0, "var_r": 1.0, "r_period_steps": 1, "r_delay_steps": 0}
+    residual = ModelResidual(dynamics, RigModel(A=A, B=B[:, 0], dt=0.01, **sensors))
+    for x in ([0.5, 10.0, 0.6, 0.0], [-1.0, -8.0, 0.3, 0.1], [0.0, 0.4, 0.8, 0.0]):
+        exact = plant.derivative(np.array(x), 0.8)[[1, 3]]
+        np.testing.assert_allclose(residual.accelerations(x, 0.8), exact, rtol=2e-3, atol=2e-5)

@@ -25,6 +25,9 @@ if TYPE_CHECKING:
 # the tables' classes are imported where they are built: their spline imports would cost
 # every command a second (the catalog, which the command line imports, imports this)
 
+#: Gear rate of the central difference that gives the dynamics' curvature in it, rad/s.
+RATE_STEP = 1.0
+
 
 def trim_table(plant: PlantModel, r: Sequence[float]) -> TrimTable:
     """Trim and linearize ``plant`` at each ball position ``r`` (m)."""
@@ -44,6 +47,10 @@ def dynamics_map(
 ) -> DynamicsMap:
     """The plant's derivative (at 0 V) and Jacobian (at ``voltage``, V) over a grid, at rest.
 
+    With the derivative's curvature in the gear rate, by a central second difference over
+    :data:`RATE_STEP` (the model's accelerations are quadratic in the rates, so the step only
+    sets the rounding).
+
     Parameters
     ----------
     plant : PlantModel
@@ -62,13 +69,18 @@ def dynamics_map(
     f0 = np.empty((theta.size, r.size, 4))
     A = np.empty((theta.size, r.size, 4, 4))
     B = np.empty((theta.size, r.size, 4))
+    C = np.empty((theta.size, r.size, 4))
+    w = RATE_STEP
     for i, th in enumerate(theta):
         for j, rj in enumerate(r):
             x = np.array([th, 0.0, rj, 0.0])
             f0[i, j] = plant.derivative(x, 0.0)
             A_ij, B_ij = plant.jacobian(x, voltage)
             A[i, j], B[i, j] = A_ij, B_ij[:, 0]
-    return DynamicsMap(theta=theta, r=r, f0=f0, A=A, B=B)
+            up = plant.derivative(np.array([th, w, rj, 0.0]), 0.0)
+            down = plant.derivative(np.array([th, -w, rj, 0.0]), 0.0)
+            C[i, j] = (up + down - 2.0 * f0[i, j]) / (2.0 * w * w)
+    return DynamicsMap(theta=theta, r=r, f0=f0, A=A, B=B, C=C)
 
 
 class ModelTables:

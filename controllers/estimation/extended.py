@@ -7,6 +7,9 @@ ultrasonic takes seconds to pull it back. :class:`ModelResidual` gives the filte
 difference (see :meth:`~controllers.estimation.base.MultiRateEstimator.set_prediction_correction`):
 the gear and ball accelerations of a :class:`~controllers.dynamics_map.DynamicsMap` less the
 linear model's, at the estimate, integrated over the period as constant accelerations.
+They include the map's terms in the gear rate squared: during a move the gear turns at up
+to 10 rad/s, and without them the estimate of the ball's velocity came out of the
+0.2 -> 0.8 m step 1.5 mm/s off (docs/tracking.md).
 The filter keeps its gains: a constant-gain extended Kalman filter.
 """
 
@@ -25,6 +28,8 @@ __all__ = ["ModelResidual"]
 #: that bilinear interpolation of the map's splines adds well under 1e-4 m/s^2.
 THETA_STEP, R_STEP = 0.01, 0.05
 _ACCELERATIONS = (I_THETA_DOT, I_R_DOT)
+#: The terms of each acceleration in the residual's table (see ``ModelResidual.accelerations``).
+_TERMS = 5
 
 
 class ModelResidual:
@@ -42,7 +47,8 @@ class ModelResidual:
     -----
     The map is tabulated once on a fine grid and interpolated bilinearly in Python floats:
     the residual runs every control period. The map holds the model at rest; the rates
-    enter through its Jacobian's rate columns. Outside the map the nearest edge holds.
+    enter through its Jacobian's rate columns and its curvature in the gear rate. Outside
+    the map the nearest edge holds.
     """
 
     def __init__(self, dynamics: DynamicsMap, rig: RigModel) -> None:
@@ -51,13 +57,21 @@ class ModelResidual:
         r = np.arange(dynamics.r[0], dynamics.r[-1] + 0.5 * R_STEP, R_STEP)
         th, rr = np.meshgrid(theta, r, indexing="ij")
         f0, Am, Bm = dynamics.evaluate(th.ravel(), rr.ravel())
+        Cm = dynamics.curvature(th.ravel(), rr.ravel())
         rows = list(_ACCELERATIONS)
-        # per node: for each acceleration, [at rest and 0 V, per V, per rad/s, per m/s]
+        # per node: for each acceleration, [at rest and 0 V, per V, per rad/s, per m/s,
+        # per (rad/s)^2]
         table = np.stack(
-            [f0[:, rows], Bm[:, rows], Am[:, rows, I_THETA_DOT], Am[:, rows, I_R_DOT]],
+            [
+                f0[:, rows],
+                Bm[:, rows],
+                Am[:, rows, I_THETA_DOT],
+                Am[:, rows, I_R_DOT],
+                Cm[:, rows],
+            ],
             axis=-1,
         )
-        self._table = table.reshape(theta.size, r.size, 2 * 4)
+        self._table = table.reshape(theta.size, r.size, 2 * _TERMS)
         self._theta0, self._r0 = float(theta[0]), float(r[0])
         self._n_theta, self._n_r = theta.size, r.size
         # the linear model's accelerations: a . (x - x_lin) + b (u - u_lin)
@@ -78,8 +92,8 @@ class ModelResidual:
         node = (
             (1 - wi) * ((1 - wj) * t[i, j] + wj * t[i, j + 1])
             + wi * ((1 - wj) * t[i + 1, j] + wj * t[i + 1, j + 1])
-        ).reshape(2, 4)
-        return node @ np.array([1.0, u, theta_dot, r_dot])
+        ).reshape(2, _TERMS)
+        return node @ np.array([1.0, u, theta_dot, r_dot, theta_dot * theta_dot])
 
     def __call__(self, x: NDArray[np.float64], u: float) -> NDArray[np.float64]:
         """Return the state increment over one period the linear model misses, SI units."""
