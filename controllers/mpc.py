@@ -326,12 +326,18 @@ class LinearMpc(Controller):
 
     @property
     def solve_times(self) -> NDArray[np.float64]:
-        """Wall time of each OSQP solve since the last reset, s (a fresh array)."""
+        """Wall time of each MPC period's solve since the last reset, s (a fresh array).
+
+        A period whose hard problem has no solution includes the softened one's solve.
+        """
         return np.array(self._solve_times)
 
     @property
     def solve_iterations(self) -> NDArray[np.int64]:
-        """OSQP's iteration count of each solve since the last reset (a fresh array)."""
+        """OSQP's iterations in each MPC period since the last reset (a fresh array).
+
+        A period whose hard problem has no solution adds the softened one's.
+        """
         return np.array(self._solve_iterations, dtype=np.int64)
 
     @property
