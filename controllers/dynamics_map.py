@@ -21,10 +21,11 @@ __all__ = ["DynamicsMap"]
 class DynamicsMap:
     """A model's derivative and Jacobian over a grid of gear angles and ball positions.
 
-    All at rest (``theta_dot = r_dot = 0``), with the derivative's curvature in the gear rate
-    (the linkage's and the beam's centripetal terms, which a Jacobian at rest misses: the
-    derivative at a gear rate ``w`` is ``f0 + A x + B u + C w^2``). Interpolated with cubic
-    splines in both axes.
+    All at rest (``theta_dot = r_dot = 0``), with the derivative's curvature in the gear rate:
+    the linkage's centripetal terms, which a Jacobian at rest misses. At a node, with the
+    gear and ball rates ``w`` and ``v``, the derivative is
+    ``f0 + B u + A[:, 1] w + A[:, 3] v + C w^2``. Interpolated with cubic splines in both
+    axes.
 
     Attributes
     ----------
@@ -76,9 +77,7 @@ class DynamicsMap:
 
         Points outside the grid are clamped onto it.
         """
-        theta = np.clip(np.asarray(theta, dtype=float), self.theta[0], self.theta[-1])
-        r = np.clip(np.asarray(r, dtype=float), self.r[0], self.r[-1])
-        values = self._interpolate(np.column_stack([theta, r]))
+        values = self._interpolate(self._points(theta, r))
         n2 = N_STATES * N_STATES
         f0 = values[:, :N_STATES]
         A = values[:, N_STATES : N_STATES + n2].reshape(-1, N_STATES, N_STATES)
@@ -86,6 +85,10 @@ class DynamicsMap:
 
     def curvature(self, theta: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
         """Return ``C`` (k, 4) at ``k`` points, per (rad/s)^2, clamped onto the grid."""
+        return self._curvature(self._points(theta, r))
+
+    def _points(self, theta: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+        """The points ``(theta, r)`` as rows, clamped onto the grid."""
         theta = np.clip(np.asarray(theta, dtype=float), self.theta[0], self.theta[-1])
         r = np.clip(np.asarray(r, dtype=float), self.r[0], self.r[-1])
-        return self._curvature(np.column_stack([theta, r]))
+        return np.column_stack([theta, r])
