@@ -21,7 +21,11 @@ __all__ = ["DynamicsMap"]
 class DynamicsMap:
     """A model's derivative and Jacobian over a grid of gear angles and ball positions.
 
-    All at rest (``theta_dot = r_dot = 0``). Interpolated with cubic splines in both axes.
+    All at rest (``theta_dot = r_dot = 0``), with the derivative's curvature in the gear rate:
+    the linkage's centripetal terms, which a Jacobian at rest misses. At a node, with the
+    gear and ball rates ``w`` and ``v``, the derivative is
+    ``f0 + B u + A[:, 1] w + A[:, 3] v + C w^2``. Interpolated with cubic splines in both
+    axes.
 
     Attributes
     ----------
@@ -35,6 +39,9 @@ class DynamicsMap:
         State Jacobian, 1/s.
     B : ndarray, shape (m, n, 4)
         Voltage Jacobian.
+    C : ndarray, shape (m, n, 4), optional
+        Half the derivative's second derivative in ``theta_dot``, per (rad/s)^2 (default
+        zeros: a model without such terms).
     """
 
     theta: NDArray[np.float64]
@@ -42,6 +49,7 @@ class DynamicsMap:
     f0: NDArray[np.float64]
     A: NDArray[np.float64]
     B: NDArray[np.float64]
+    C: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         theta, r = np.array(self.theta, dtype=float), np.array(self.r, dtype=float)
@@ -52,11 +60,15 @@ class DynamicsMap:
         f0 = finite_array(self.f0, "f0", (m, n, N_STATES))
         A = finite_array(self.A, "A", (m, n, N_STATES, N_STATES))
         B = finite_array(np.reshape(self.B, (m, n, -1)), "B", (m, n, N_STATES))
+        C = np.zeros((m, n, N_STATES)) if self.C is None else self.C
+        C = finite_array(C, "C", (m, n, N_STATES))
         values = np.concatenate([f0, A.reshape(m, n, -1), B], axis=2)
         interpolate = RegularGridInterpolator((theta, r), values, method="cubic")
-        for name, value in (("theta", theta), ("r", r), ("f0", f0), ("A", A), ("B", B)):
+        curvature = RegularGridInterpolator((theta, r), C, method="cubic")
+        for name, value in (("theta", theta), ("r", r), ("f0", f0), ("A", A), ("B", B), ("C", C)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_interpolate", interpolate)
+        object.__setattr__(self, "_curvature", curvature)
 
     def evaluate(
         self, theta: ArrayLike, r: ArrayLike
@@ -65,10 +77,18 @@ class DynamicsMap:
 
         Points outside the grid are clamped onto it.
         """
-        theta = np.clip(np.asarray(theta, dtype=float), self.theta[0], self.theta[-1])
-        r = np.clip(np.asarray(r, dtype=float), self.r[0], self.r[-1])
-        values = self._interpolate(np.column_stack([theta, r]))
+        values = self._interpolate(self._points(theta, r))
         n2 = N_STATES * N_STATES
         f0 = values[:, :N_STATES]
         A = values[:, N_STATES : N_STATES + n2].reshape(-1, N_STATES, N_STATES)
         return f0, A, values[:, N_STATES + n2 :]
+
+    def curvature(self, theta: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+        """Return ``C`` (k, 4) at ``k`` points, per (rad/s)^2, clamped onto the grid."""
+        return self._curvature(self._points(theta, r))
+
+    def _points(self, theta: ArrayLike, r: ArrayLike) -> NDArray[np.float64]:
+        """The points ``(theta, r)`` as rows, clamped onto the grid."""
+        theta = np.clip(np.asarray(theta, dtype=float), self.theta[0], self.theta[-1])
+        r = np.clip(np.asarray(r, dtype=float), self.r[0], self.r[-1])
+        return np.column_stack([theta, r])
