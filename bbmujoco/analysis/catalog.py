@@ -14,6 +14,7 @@ fractions are the metres they were (a fraction times 1.0 is itself, exactly).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -23,12 +24,15 @@ import numpy as np
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
 from bbmujoco.analysis.model_map import ModelTables
 from bbmujoco.errors import UserError
+from bbmujoco.machine import analytic
+from bbmujoco.machine import kinematics as kin
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.plant import PlantModel
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
 from controllers import Controller, MultiRateEstimator, OnEstimate
 
 if TYPE_CHECKING:
+    from controllers.hauser import HauserLinearization
     from controllers.mpc import LinearMpc
     from controllers.schedule import GainSchedule, ScheduledLqr
     from controllers.tvlqr import TimeVaryingLqr
@@ -37,7 +41,7 @@ if TYPE_CHECKING:
 # spline imports cost a command that builds none of them (a trim, a replay) a second.
 
 #: The built-in controllers: the report's LQR (and its LQG form) and the tracking ones.
-BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc")
+BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc", "hauser")
 #: What a controller may feed on: the true state, or the rig's Kalman estimate.
 ESTIMATORS = ("true", "kalman")
 #: The linearization point of the report's design and of the rig's Kalman filter, a
@@ -105,6 +109,8 @@ def build(
         inner: Controller = tvlqr(plant, tables, s)
     elif name == "scheduled":
         inner = scheduled(plant, tables, s)
+    elif name == "hauser":
+        inner = hauser(plant, s)
     else:
         inner = mpc(plant, s)
     if estimator == "true":
@@ -271,6 +277,44 @@ def mpc(plant: PlantModel, s: TrackingDesign) -> LinearMpc:
         theta_max=s.theta_max_of(p),
         disturbance_gain=s.disturbance_gain,
     )
+
+
+def hauser(plant: PlantModel, s: TrackingDesign) -> HauserLinearization:
+    """Approximate input-output linearization on the analytic model with the exact four-bar.
+
+    The law (:mod:`controllers.hauser`) gets the machine as numbers and functions: the
+    ball's gain, the four-bar's slope and the gear's equation of ``plant``'s parameters
+    (:mod:`bbmujoco.machine.analytic`), with the gear angle kept inside the MPC's bound.
+    """
+    from controllers.hauser import ApproximateModel, HauserDesign, HauserLinearization
+
+    p = plant.params
+    rolling = p.ball_mass + p.ball_inertia / p.ball_radius**2
+    model = ApproximateModel(
+        p.ball_mass * p.g / rolling, functools.partial(_slope, p), functools.partial(_gear, p)
+    )
+    return HauserLinearization(
+        model,
+        HauserDesign(),
+        dt=CONTROL_PERIOD,
+        u_max=p.rated_voltage,
+        theta_max=s.theta_max_of(p),
+        step_threshold=s.step_threshold * p.beam_length,
+    )
+
+
+def _slope(p: BallBeamParams, theta: float) -> tuple[float, float, float]:
+    """sin(alpha) of the exact four-bar and its first two theta-derivatives (1, 1/rad, 1/rad^2)."""
+    lk = kin.exact(p, theta, kin.SCALAR)
+    s, c = math.sin(lk.alpha), math.cos(lk.alpha)
+    return s, lk.dsin_alpha, c * lk.ddalpha - s * lk.dalpha**2
+
+
+def _gear(p: BallBeamParams, theta: float, theta_dot: float, r: float) -> tuple[float, float]:
+    """``(a, b)`` of the analytic gear equation ``theta_dd = a + b V`` (exact four-bar)."""
+    x = (theta, theta_dot, r, 0.0)
+    a = analytic.rates(p, x, 0.0, "exact", kin.SCALAR)[1]
+    return a, analytic.rates(p, x, 1.0, "exact", kin.SCALAR)[1] - a
 
 
 #: The move ``design`` shows a ``tvlqr`` plan and a ``scheduled`` setpoint for, fractions
