@@ -111,9 +111,9 @@ class HauserDesign:
         Share of the level slope ``s'(0)`` below which ``s'`` is floored in ``g(x)``, 0..1.
     """
 
-    ball_frequency: float = 2.0
+    ball_frequency: float = 3.0
     ball_damping: float = 0.9
-    beam_frequency: float = 8.0
+    beam_frequency: float = 20.0
     beam_damping: float = 0.9
     linear_share: float = 0.95
     plan_share: float = 0.9
