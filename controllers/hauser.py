@@ -149,6 +149,35 @@ class HauserDesign:
         )
 
 
+def smooth_clip(x: float, low: float, high: float, share: float) -> tuple[float, float, float]:
+    """A saturation smooth to its second derivative, and those derivatives.
+
+    The identity on ``[share low, share high]``; beyond, a tanh bends it to ``low`` or
+    ``high``, which it approaches but never reaches.
+
+    Parameters
+    ----------
+    x : float
+        The value (any unit).
+    low, high : float
+        The limits, ``low < 0 < high``, in the unit of ``x``.
+    share : float
+        Share of each limit passed unchanged, 0..1.
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``sigma(x)``, ``sigma'(x)`` and ``sigma''(x)``.
+    """
+    limit = high if x > 0.0 else low
+    knee = share * limit
+    if abs(x) <= abs(knee):
+        return x, 1.0, 0.0
+    width = limit - knee  # signed, like the limit
+    t = math.tanh((x - knee) / width)
+    return knee + width * t, 1.0 - t * t, -2.0 * t * (1.0 - t * t) / width
+
+
 class HauserLinearization(Controller):
     """Track planned ball moves by approximate input-output linearization.
 
@@ -166,6 +195,10 @@ class HauserLinearization(Controller):
         Gear-angle limit, rad (inside top dead centre and the stops).
     step_threshold : float
         Smallest reference change that starts a planned move, m.
+    brake_distance : float
+        Distance the ball may need to stop, m: the speed the ball loop asks for off a plan
+        is held to ``v_max = sqrt(2 a distance)``, ``a`` the smaller acceleration limit's
+        unsaturated share (:attr:`speed_limit`).
 
     Raises
     ------
@@ -183,6 +216,7 @@ class HauserLinearization(Controller):
         u_max: float,
         theta_max: float,
         step_threshold: float,
+        brake_distance: float,
     ) -> None:
         self._model, self._design = model, design
         self._dt = positive_scalar(dt, "dt")
@@ -206,7 +240,10 @@ class HauserLinearization(Controller):
         self._ka2 = 2.0 * design.beam_damping * design.beam_frequency
         self._kg1 = design.guard_frequency**2
         self._kg2 = 2.0 * design.guard_frequency
-        peak = design.plan_share * min(-self._a_low, self._a_high)
+        smaller = min(-self._a_low, self._a_high)
+        brake = positive_scalar(brake_distance, "brake_distance")
+        self._v_max = math.sqrt(2.0 * design.linear_share * smaller * brake)
+        peak = design.plan_share * smaller
         self._planner = StepPlanner(peak, design.ramp, positive_scalar(step_threshold, "step"))
         self._plans: dict[RestToRest, list[tuple[float, ...]]] = {}
         self.reset(np.zeros(4))
@@ -220,6 +257,11 @@ class HauserLinearization(Controller):
     def acceleration_limits(self) -> tuple[float, float]:
         """The ball accelerations the gear reaches at ``-+theta_max``, m/s^2 (low < 0 < high)."""
         return self._a_low, self._a_high
+
+    @property
+    def speed_limit(self) -> float:
+        """The largest ball speed the ball loop asks for off a plan, m/s (``v_max``)."""
+        return self._v_max
 
     @property
     def gains(self) -> tuple[float, float, float, float]:
@@ -262,20 +304,6 @@ class HauserLinearization(Controller):
             self._planner.finish()
         return (self._planner.goal, 0.0, 0.0, 0.0, 0.0)
 
-    def _saturate(self, a: float) -> tuple[float, float, float]:
-        """The smooth saturation of the wanted ball acceleration and its two derivatives.
-
-        Identity on ``[linear_share a_low, linear_share a_high]``; beyond, it bends by a
-        tanh to the limit (continuous to the second derivative).
-        """
-        limit = self._a_high if a > 0.0 else self._a_low
-        knee = self._design.linear_share * limit
-        if abs(a) <= abs(knee):
-            return a, 1.0, 0.0
-        width = limit - knee  # signed, like the limit
-        t = math.tanh((a - knee) / width)
-        return knee + width * t, 1.0 - t * t, -2.0 * t * (1.0 - t * t) / width
-
     def voltage(self, x: ArrayLike, reference: tuple[float, ...]) -> float:
         """The law's voltage at state ``x`` tracking ``reference``, V (within the limit).
 
@@ -297,12 +325,17 @@ class HauserLinearization(Controller):
         s, ds, dds = self._model.slope(theta)
         a, b = self._model.gear(theta, theta_dot, r)
         xi3, xi4 = -bg * s, -bg * ds * theta_dot
-        # the ball's pair: the wanted acceleration and its derivatives along the model
-        e_dd, e_ddd = xi3 - ref_dd, xi4 - ref_ddd
-        wanted = ref_dd - self._kb1 * (r - ref) - self._kb2 * (r_dot - ref_d)
-        wanted_d = ref_ddd - self._kb1 * (r_dot - ref_d) - self._kb2 * e_dd
-        wanted_dd = ref_dddd - self._kb1 * e_dd - self._kb2 * e_ddd
-        sat, dsat, ddsat = self._saturate(wanted)
+        # the ball's pair: the wanted acceleration and its derivatives along the model,
+        # a_d = r_dd_ref - kb2 (e_dot + sigma_v(c e)) with c = kb1 / kb2, then sigma_a(a_d)
+        share, c = self._design.linear_share, self._kb1 / self._kb2
+        e, e_d, e_dd, e_ddd = r - ref, r_dot - ref_d, xi3 - ref_dd, xi4 - ref_ddd
+        speed, dspeed, ddspeed = smooth_clip(c * e, -self._v_max, self._v_max, share)
+        speed_d = dspeed * c * e_d
+        speed_dd = ddspeed * (c * e_d) ** 2 + dspeed * c * e_dd
+        wanted = ref_dd - self._kb2 * (e_d + speed)
+        wanted_d = ref_ddd - self._kb2 * (e_dd + speed_d)
+        wanted_dd = ref_dddd - self._kb2 * (e_ddd + speed_dd)
+        sat, dsat, ddsat = smooth_clip(wanted, self._a_low, self._a_high, share)
         sat_d = dsat * wanted_d
         sat_dd = ddsat * wanted_d * wanted_d + dsat * wanted_dd
         # the beam's pair: xi3 follows the (saturated) wanted acceleration

@@ -300,7 +300,13 @@ def hauser(plant: PlantModel, s: TrackingDesign) -> HauserLinearization:
         u_max=p.rated_voltage,
         theta_max=s.theta_max_of(p),
         step_threshold=s.step_threshold * p.beam_length,
+        brake_distance=HAUSER_BRAKE * p.beam_length,
     )
+
+
+#: The distance ``hauser``'s ball may need to stop from the speed it asks for off a plan, a
+#: fraction of the beam.
+HAUSER_BRAKE = 0.1
 
 
 def _slope(p: BallBeamParams, theta: float) -> tuple[float, float, float]:
