@@ -249,6 +249,11 @@ class HauserLinearization(Controller):
         self.reset(np.zeros(4))
 
     @property
+    def design(self) -> HauserDesign:
+        """The poles, saturations and plan settings."""
+        return self._design
+
+    @property
     def planner(self) -> StepPlanner:
         """What turns reference steps into moves."""
         return self._planner

@@ -369,7 +369,25 @@ def describe(name: str, plant: PlantModel) -> dict:
             "theta_max": s.theta_max_of(p),
             "K": controller.lqr.K.tolist(),
         }
-    raise UserError(f"describe takes tvlqr, scheduled or mpc, got {name!r}")
+    if name == "hauser":
+        controller = hauser(plant, s)
+        r_from, r_to = (x * p.beam_length for x in SHOWN_MOVE)
+        low, high = controller.acceleration_limits
+        return {
+            "poles": [[float(z.real), float(z.imag)] for z in controller.design.poles()],
+            "gains": list(controller.gains),
+            "theta_max": s.theta_max_of(p),
+            "acceleration_limits": [low, high],
+            "speed_limit": controller.speed_limit,
+            "u_max": p.rated_voltage,
+            "plan": {
+                "r_from": r_from,
+                "r_to": r_to,
+                "duration": controller.planner.move(r_from, r_to).duration,
+                "time_optimal_bound": p.rest_to_rest_time(r_to - r_from),
+            },
+        }
+    raise UserError(f"describe takes tvlqr, scheduled, mpc or hauser, got {name!r}")
 
 
 def _schedule_doc(schedule: GainSchedule) -> dict:
