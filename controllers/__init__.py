@@ -33,7 +33,10 @@ What it holds, by module (every name below is exported here too):
   (:class:`TrimTable`, :class:`GainSchedule`, :class:`ScheduledLqr`);
   :mod:`~controllers.tvlqr`: time-varying LQR along a plan (:class:`TimeVaryingLqr`,
   :class:`TrackingPlan`, :func:`nominal_trajectory`, :func:`time_varying_gains`);
-  :mod:`~controllers.mpc`: :class:`LinearMpc`, constrained linear MPC on OSQP.
+  :mod:`~controllers.mpc`: :class:`LinearMpc`, constrained linear MPC on OSQP;
+  :mod:`~controllers.hauser`: :class:`HauserLinearization`, approximate input-output
+  linearization (Hauser, Sastry and Kokotovic) on an :class:`ApproximateModel` of the
+  machine, with its :class:`HauserDesign` and the saturation it nests, :func:`smooth_clip`.
 * Classical. :mod:`~controllers.cascade`: Quanser's BB01 laboratory cascade
   (:class:`QuanserCascade`, :class:`CascadeGains`, :class:`HighPass`), a PV servo loop
   inside a PD ball loop, and its design formulas (:func:`damping_for_overshoot`,
@@ -113,6 +116,12 @@ from controllers.state_feedback import StateFeedback
 _LAZY = {
     "controllers.dynamics_map": ("DynamicsMap",),
     "controllers.estimation.extended": ("ModelResidual",),
+    "controllers.hauser": (
+        "ApproximateModel",
+        "HauserDesign",
+        "HauserLinearization",
+        "smooth_clip",
+    ),
     "controllers.mpc": ("LinearMpc",),
     "controllers.schedule": ("GainSchedule", "ScheduledLqr", "TrimTable"),
     "controllers.trajectory": ("RestToRest", "StepPlanner"),
@@ -127,6 +136,7 @@ __getattr__ = lazy_attributes(__name__, _LAZY)
 
 __all__ = [
     "C_MEASURED",
+    "ApproximateModel",
     "CascadeGains",
     "HighPass",
     "QuanserCascade",
@@ -146,6 +156,8 @@ __all__ = [
     "FixedGainKalman",
     "FusedLayout",
     "GainSchedule",
+    "HauserDesign",
+    "HauserLinearization",
     "LinearMpc",
     "LqgController",
     "LqrDesign",
@@ -192,6 +204,7 @@ __all__ = [
     "reading_rows",
     "sampled_cost",
     "sampled_covariance",
+    "smooth_clip",
     "spectral_radius",
     "state_feedback_loop",
     "time_invariant_equivalent",

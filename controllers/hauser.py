@@ -49,7 +49,7 @@ from controllers.errors import DesignError
 from controllers.trajectory import RestToRest, StepPlanner
 from controllers.validation import I_R, finite_scalar, positive_scalar, state_vector
 
-__all__ = ["ApproximateModel", "HauserDesign", "HauserLinearization"]
+__all__ = ["ApproximateModel", "HauserDesign", "HauserLinearization", "smooth_clip"]
 
 #: ``theta -> (s, s', s'')``: sin(alpha) of the beam and its first two derivatives with
 #: respect to the gear angle (dimensionless, 1/rad, 1/rad^2).

@@ -28,7 +28,7 @@ from bbmujoco.machine import analytic
 from bbmujoco.machine import kinematics as kin
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.plant import PlantModel
-from bbmujoco.simulation.sensors import CONTROL_PERIOD
+from bbmujoco.simulation.sensors import CONTROL_PERIOD, SensorConfig
 from controllers import Controller, MultiRateEstimator, OnEstimate
 
 if TYPE_CHECKING:
@@ -285,7 +285,7 @@ def hauser(plant: PlantModel, s: TrackingDesign) -> HauserLinearization:
     The law (:mod:`controllers.hauser`) gets the machine as numbers and functions: the
     ball's gain, the four-bar's slope and the gear's equation of ``plant``'s parameters
     (:mod:`bbmujoco.machine.analytic`), with the gear angle kept inside the MPC's bound and
-    the plan's ramp and braking distance scaled to the machine.
+    the plan's ramp and braking distance set by the machine's ball sensor and beam.
     """
     from controllers.hauser import ApproximateModel, HauserDesign, HauserLinearization
 
@@ -294,10 +294,10 @@ def hauser(plant: PlantModel, s: TrackingDesign) -> HauserLinearization:
     model = ApproximateModel(
         p.ball_mass * p.g / rolling, functools.partial(_slope, p), functools.partial(_gear, p)
     )
-    time_scale = math.sqrt(p.beam_length / p.max_ball_acceleration)
+    ramp = HAUSER_RAMP + SensorConfig.for_params(p).ultrasonic_delay
     return HauserLinearization(
         model,
-        HauserDesign(ramp=HAUSER_RAMP * time_scale),
+        HauserDesign(ramp=ramp),
         dt=CONTROL_PERIOD,
         u_max=p.rated_voltage,
         theta_max=s.theta_max_of(p),
@@ -306,10 +306,10 @@ def hauser(plant: PlantModel, s: TrackingDesign) -> HauserLinearization:
     )
 
 
-#: ``hauser``'s plan ramp, in the machine's time scale ``sqrt(L / a_max)`` (0.37 s on the
-#: report's rig, 0.17 s on the BB01's): shorter ramps settle sooner but leave the report's
-#: Kalman estimate further off after a move (docs/hauser.md#the-settings).
-HAUSER_RAMP = 0.17
+#: ``hauser``'s plan ramp, s, before the ball sensor's delay is added to it (0.36 s on the
+#: report's rig with its 110 ms ultrasonic, 0.25 s on the BB01's): a sharper move leaves
+#: the delayed sensor's Kalman estimate further off (docs/hauser.md#the-settings).
+HAUSER_RAMP = 0.25
 #: The distance ``hauser``'s ball may need to stop from the speed it asks for off a plan, a
 #: fraction of the beam.
 HAUSER_BRAKE = 0.1
