@@ -20,14 +20,15 @@ degree is 4, the whole state, and ``V = (v - f) / g`` turns the approximate mode
 chain of four integrators ``y'''' = v``.
 
 The outer loop places the chain's poles as two pairs, nested: the ball's pair sets the ball
-acceleration wanted, ``a_d = r_dd_ref - kb1 e - kb2 e_dot`` (``e = r - r_ref``), and the
-beam's pair makes ``xi3`` follow it, ``v = a_d'' - ka2 (xi4 - a_d') - ka1 (xi3 - a_d)``
-(``a_d'`` and ``a_d''`` differentiated along the model, so the closed loop is exactly linear:
-its poles are the roots of ``s^2 + kb2 s + kb1`` and of ``s^2 + ka2 s + ka1``). Nesting them
-lets ``a_d`` be saturated (smoothly, identity over most of its range) at the ball
-accelerations the gear reaches inside its angle limit: the saturated ball loop is a double
-integrator under a bounded input, which stays stable however far the reference jumps
-(Teel's nested saturations).
+acceleration wanted, ``a_d = r_dd_ref - kb2 (e_dot + sigma_v(c e))`` (``e = r - r_ref``,
+``c = kb1 / kb2``; unsaturated, ``r_dd_ref - kb1 e - kb2 e_dot``), and the beam's pair makes
+``xi3`` follow ``sigma_a(a_d)``: ``v = a_d'' - ka2 (xi4 - a_d') - ka1 (xi3 - a_d)`` (``a_d'``
+and ``a_d''`` differentiated along the model, so the closed loop is exactly linear: its
+poles are the roots of ``s^2 + kb2 s + kb1`` and of ``s^2 + ka2 s + ka1``). Nesting them
+lets both be saturated (:func:`smooth_clip`, the identity over most of its range, Teel's
+nested saturations): ``sigma_a`` at the ball accelerations the gear reaches inside its
+angle limit, so that the ball loop is a double integrator under a bounded input, and
+``sigma_v`` at a speed from which the ball can still stop on the beam.
 
 Near the singular configurations the law saturates instead of dividing by zero: ``s'`` is
 floored at a share of its level value (so ``|1 / g|`` is bounded), the gear angle is held
