@@ -14,6 +14,7 @@ fractions are the metres they were (a fraction times 1.0 is itself, exactly).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -23,12 +24,15 @@ import numpy as np
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
 from bbmujoco.analysis.model_map import ModelTables
 from bbmujoco.errors import UserError
+from bbmujoco.machine import analytic
+from bbmujoco.machine import kinematics as kin
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.simulation.plant import PlantModel
-from bbmujoco.simulation.sensors import CONTROL_PERIOD
+from bbmujoco.simulation.sensors import CONTROL_PERIOD, SensorConfig
 from controllers import Controller, MultiRateEstimator, OnEstimate
 
 if TYPE_CHECKING:
+    from controllers.hauser import HauserLinearization
     from controllers.mpc import LinearMpc
     from controllers.schedule import GainSchedule, ScheduledLqr
     from controllers.tvlqr import TimeVaryingLqr
@@ -37,7 +41,7 @@ if TYPE_CHECKING:
 # spline imports cost a command that builds none of them (a trim, a replay) a second.
 
 #: The built-in controllers: the report's LQR (and its LQG form) and the tracking ones.
-BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc")
+BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc", "hauser")
 #: What a controller may feed on: the true state, or the rig's Kalman estimate.
 ESTIMATORS = ("true", "kalman")
 #: The linearization point of the report's design and of the rig's Kalman filter, a
@@ -105,6 +109,8 @@ def build(
         inner: Controller = tvlqr(plant, tables, s)
     elif name == "scheduled":
         inner = scheduled(plant, tables, s)
+    elif name == "hauser":
+        inner = hauser(plant, s)
     else:
         inner = mpc(plant, s)
     if estimator == "true":
@@ -273,6 +279,56 @@ def mpc(plant: PlantModel, s: TrackingDesign) -> LinearMpc:
     )
 
 
+def hauser(plant: PlantModel, s: TrackingDesign) -> HauserLinearization:
+    """Approximate input-output linearization on the analytic model with the exact four-bar.
+
+    The law (:mod:`controllers.hauser`) gets the machine as numbers and functions: the
+    ball's gain, the four-bar's slope and the gear's equation of ``plant``'s parameters
+    (:mod:`bbmujoco.machine.analytic`), with the gear angle kept inside the MPC's bound and
+    the plan's ramp and braking distance set by the machine's ball sensor and beam.
+    """
+    from controllers.hauser import ApproximateModel, HauserDesign, HauserLinearization
+
+    p = plant.params
+    rolling = p.ball_mass + p.ball_inertia / p.ball_radius**2
+    model = ApproximateModel(
+        p.ball_mass * p.g / rolling, functools.partial(_slope, p), functools.partial(_gear, p)
+    )
+    ramp = HAUSER_RAMP + SensorConfig.for_params(p).ultrasonic_delay
+    return HauserLinearization(
+        model,
+        HauserDesign(ramp=ramp),
+        dt=CONTROL_PERIOD,
+        u_max=p.rated_voltage,
+        theta_max=s.theta_max_of(p),
+        step_threshold=s.step_threshold * p.beam_length,
+        brake_distance=HAUSER_BRAKE * p.beam_length,
+    )
+
+
+#: ``hauser``'s plan ramp, s, before the ball sensor's delay is added to it (0.36 s on the
+#: report's rig with its 110 ms ultrasonic, 0.25 s on the BB01's): a sharper move leaves
+#: the delayed sensor's Kalman estimate further off (docs/hauser.md#the-settings).
+HAUSER_RAMP = 0.25
+#: The distance ``hauser``'s ball may need to stop from the speed it asks for off a plan, a
+#: fraction of the beam.
+HAUSER_BRAKE = 0.1
+
+
+def _slope(p: BallBeamParams, theta: float) -> tuple[float, float, float]:
+    """sin(alpha) of the exact four-bar and its first two theta-derivatives (1, 1/rad, 1/rad^2)."""
+    lk = kin.exact(p, theta, kin.SCALAR)
+    s, c = math.sin(lk.alpha), math.cos(lk.alpha)
+    return s, lk.dsin_alpha, c * lk.ddalpha - s * lk.dalpha**2
+
+
+def _gear(p: BallBeamParams, theta: float, theta_dot: float, r: float) -> tuple[float, float]:
+    """``(a, b)`` of the analytic gear equation ``theta_dd = a + b V`` (exact four-bar)."""
+    x = (theta, theta_dot, r, 0.0)
+    a = analytic.rates(p, x, 0.0, "exact", kin.SCALAR)[1]
+    return a, analytic.rates(p, x, 1.0, "exact", kin.SCALAR)[1] - a
+
+
 #: The move ``design`` shows a ``tvlqr`` plan and a ``scheduled`` setpoint for, fractions
 #: of the beam.
 SHOWN_MOVE = (0.2, 0.8)
@@ -319,7 +375,25 @@ def describe(name: str, plant: PlantModel) -> dict:
             "theta_max": s.theta_max_of(p),
             "K": controller.lqr.K.tolist(),
         }
-    raise UserError(f"describe takes tvlqr, scheduled or mpc, got {name!r}")
+    if name == "hauser":
+        controller = hauser(plant, s)
+        r_from, r_to = (x * p.beam_length for x in SHOWN_MOVE)
+        low, high = controller.acceleration_limits
+        return {
+            "poles": [[float(z.real), float(z.imag)] for z in controller.design.poles()],
+            "gains": list(controller.gains),
+            "theta_max": s.theta_max_of(p),
+            "acceleration_limits": [low, high],
+            "speed_limit": controller.speed_limit,
+            "u_max": p.rated_voltage,
+            "plan": {
+                "r_from": r_from,
+                "r_to": r_to,
+                "duration": controller.planner.move(r_from, r_to).duration,
+                "time_optimal_bound": p.rest_to_rest_time(r_to - r_from),
+            },
+        }
+    raise UserError(f"describe takes tvlqr, scheduled, mpc or hauser, got {name!r}")
 
 
 def _schedule_doc(schedule: GainSchedule) -> dict:
