@@ -1,0 +1,596 @@
+"""Nonlinear model-predictive control by real-time iterations (SQP-RTI) on OSQP.
+
+The nonlinear counterpart of :class:`~controllers.mpc.LinearMpc`: the same rate and hold,
+the same sampled cost, terminal cost, hard limits and input-disturbance estimate, but the
+prediction is a nonlinear model's, given as a CasADi function of the continuous dynamics.
+
+Formulation
+-----------
+State ``x = [theta, theta_dot, r, r_dot]`` (rad, rad/s, m, m/s), input ``u`` = motor
+voltage (V), absolute values (no linearization point).
+
+* **Model.** ``x' = f(x, u + d)``, ``f`` the CasADi function given (on the rig, the
+  oracle's Lagrangian model of the exact machine, :mod:`bbmujoco.machine.symbolic`), with
+  a constant input disturbance ``d`` (V). One MPC period of it, the input held, is
+  ``substeps`` classical Runge-Kutta steps (CasADi's ``simpleRK``):
+  ``x+ = F(x, u + d)``; CasADi differentiates it to ``A = dF/dx``, ``B = dF/du``.
+* **Rate.** As the linear MPC's: one solve every ``period`` (a whole multiple of the
+  loop's control period ``dt``), its first move held over the period.
+* **Target.** The steady state ``(x_s, u_s)`` with ``r_s = r_ref``, ``theta_dot = r_dot
+  = 0`` and ``f(x_s, u_s + d) = 0``, by Newton's method (CasADi's ``rootfinder``) from the
+  last target.
+* **Cost.** The continuous cost ``integral ((x - x_s)^T Q (x - x_s) + rho (u - u_s)^2) dt``
+  sampled exactly on the linearization at the target (Van Loan,
+  :func:`~controllers.discretize.sampled_cost`), and the terminal cost ``(x_N - x_s)^T P
+  (x_N - x_s)``, ``P`` the Riccati solution of the same sampled problem
+  (:func:`~controllers.lqr.design_dlqr`): near the target and with no constraint active
+  the first move is the sampled LQR law there, as the linear MPC's is at its point.
+* **Constraints** (hard): ``|u_k| <= u_max`` on every move, ``|theta_k| <= theta_max`` at
+  every predicted state ``x_1 ... x_N``, at the MPC's sample instants.
+* **Real-time iteration** (Diehl, Bock and Schloeder, 2005). The nonlinear program over
+  ``x_0 ... x_N``, ``u_0 ... u_{N-1}`` (multiple shooting: ``x_{k+1} = F(x_k, u_k + d)``,
+  ``x_0`` the measured state) is solved by sequential quadratic programming with the
+  Gauss-Newton Hessian (the cost is quadratic, so it is the cost's own), but only
+  ``iterations`` steps per period, one by default: each linearizes ``F`` at every node of
+  the current guess (one mapped CasADi call) and solves the QP in the absolute variables,
+  ``x_{k+1} = A_k x_k + B_k u_k + (F(xg_k, ug_k + d) - A_k xg_k - B_k ug_k)``, by OSQP.
+  The guess is the last plan shifted by one period (its last move the LQR law at the
+  target, its last state ``F`` of the one before), with the measured state as its first;
+  OSQP is warm-started from it and from the shifted duals. The plan therefore improves by
+  one SQP step per period while the machine moves, and with the reference at rest it
+  converges to the nonlinear program's solution.
+* **Offset-free tracking.** Each period ``e = x - F(x_prev, u_prev + d)`` (``u_prev`` the
+  average voltage applied over the last period) and ``d += disturbance_gain * B^+ e``, the
+  linear MPC's update on the nonlinear prediction.
+* **Failures.** A QP that OSQP does not solve is counted and the previous plan, shifted,
+  is kept; one that reaches the iteration limit is counted and used.
+
+With ``compile=True`` the linearization is compiled to C by CasADi's just-in-time
+compiler (needs ``cc``; a few seconds, once per model, period and number of steps in a
+process): CasADi's virtual machine evaluates it some seven times slower.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import tempfile
+import time
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import ArrayLike, NDArray
+
+from controllers.base import Controller, Observation
+from controllers.discretize import sampled_cost
+from controllers.errors import DesignError
+from controllers.lqr import LqrDesign, design_dlqr, lqr_weights
+from controllers.mpc import _RHO0, _MULTIPLE_RTOL, _osqp, _usable_statuses
+from controllers.validation import (
+    I_R,
+    I_THETA,
+    N_STATES,
+    count,
+    finite_scalar,
+    positive_scalar,
+    state_vector,
+)
+
+__all__ = ["NonlinearMpc", "period_model"]
+
+#: The upper triangles of a stage's (state and move) and of the terminal Hessian block.
+_STAGE_TRIU = np.triu_indices(N_STATES + 1)
+_TERMINAL_TRIU = np.triu_indices(N_STATES)
+
+
+def _check_dynamics(dynamics: object) -> ca.Function:
+    """``dynamics`` if it is a CasADi function ``f(x (4), u (1)) -> x_dot (4)``."""
+    if not isinstance(dynamics, ca.Function):
+        raise DesignError(f"dynamics must be a casadi.Function, got {type(dynamics).__name__}")
+    shapes = [dynamics.size_in(i) for i in range(dynamics.n_in())]
+    out = [dynamics.size_out(i) for i in range(dynamics.n_out())]
+    if shapes != [(N_STATES, 1), (1, 1)] or not out or out[0] != (N_STATES, 1):
+        raise DesignError(
+            f"dynamics must map x (4, 1) and u (1, 1) to x_dot (4, 1), got {shapes} -> {out}"
+        )
+    return dynamics
+
+
+@functools.cache
+def period_model(dynamics: ca.Function, period: float, substeps: int, compile: bool) -> ca.Function:
+    """``F(x, u) -> (x_next, A, B)``: one held period of ``dynamics`` and its Jacobians.
+
+    ``substeps`` classical Runge-Kutta steps (CasADi's ``simpleRK``), expanded to scalar
+    symbols; compiled to C (``-O0``, in the temporary folder) if ``compile``. Cached: the
+    same model, period and steps share one function in a process.
+    """
+    x, u = ca.SX.sym("x", N_STATES), ca.SX.sym("u")
+    rk = ca.simpleRK(dynamics, substeps, 4)
+    end = rk(x, u, period)
+    outputs = [ca.cse(e) for e in (end, ca.jacobian(end, x), ca.jacobian(end, u))]
+    options: dict = {}
+    if compile:
+        jit_options = {"flags": ["-O0"], "directory": tempfile.gettempdir() + "/"}
+        options = {"jit": True, "compiler": "shell", "jit_options": jit_options}
+    return ca.Function("nmpc_period", [x, u], outputs, ["x", "u"], ["x_next", "A", "B"], options)
+
+
+def _target_solver(dynamics: ca.Function) -> ca.Function:
+    """Newton's method for the steady state: ``(theta, u)`` from a guess, given ``(r, d)``."""
+    z, par = ca.SX.sym("z", 2), ca.SX.sym("par", 2)
+    x = ca.vertcat(z[0], 0.0, par[0], 0.0)
+    rates = dynamics(x, z[1] + par[1])
+    residual = ca.Function("steady", [z, par], [ca.vertcat(rates[1], rates[3])])
+    return ca.rootfinder("target", "newton", residual, {"error_on_fail": False})
+
+
+class _Pattern:
+    """A sparse matrix of fixed pattern whose values are set from a dense list of entries.
+
+    ``rows``, ``cols`` list the structural entries; :meth:`csc` gives the matrix at given
+    values, :meth:`data` the CSC data vector OSQP updates with.
+    """
+
+    def __init__(self, rows: NDArray, cols: NDArray, shape: tuple[int, int]) -> None:
+        ids = np.arange(1, rows.size + 1, dtype=float)
+        matrix = sp.csc_matrix((ids, (rows, cols)), shape=shape)
+        matrix.sort_indices()
+        self._order = matrix.data.astype(np.int64) - 1
+        self._matrix = matrix
+        self.size = rows.size
+
+    def data(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The CSC data at entry ``values`` (in the order of ``rows``, ``cols``)."""
+        return values[self._order]
+
+    def csc(self, values: NDArray[np.float64]) -> sp.csc_matrix:
+        """The matrix at entry ``values``, all structural entries kept (zeros included)."""
+        out = self._matrix.copy()
+        out.data = self.data(values)
+        return out
+
+
+class NonlinearMpc(Controller):
+    """Nonlinear MPC by real-time iterations, with input and gear-angle limits.
+
+    See the module's notes for the formulation.
+
+    Parameters
+    ----------
+    dynamics : casadi.Function
+        ``f(x, u) -> x_dot``: the continuous model, x of shape (4, 1) (SI units), u the
+        voltage (V), x_dot of shape (4, 1).
+    dt : float
+        The loop's control period, s: the spacing of the calls to :meth:`command`.
+    q : sequence of 4 floats
+        State weights of the continuous cost (1/rad^2, s^2/rad^2, 1/m^2, s^2/m^2), >= 0.
+    rho : float
+        Voltage weight, 1/V^2 (> 0).
+    period : float
+        The MPC's own sampling period, s: a whole multiple of ``dt``.
+    horizon : int
+        Number of moves predicted, >= 1.
+    u_max : float
+        Voltage limit, V (> 0).
+    theta_max : float
+        Gear-angle limit, rad (> 0), at every predicted state.
+    r_lin : float
+        Ball position of the steady state whose linearization samples the cost and gives
+        the terminal cost, m.
+    theta_guess : float
+        A guess of the gear angle that levels the beam, rad: the steady-state target's
+        first Newton guess.
+    substeps : int
+        Runge-Kutta steps per MPC period in the prediction, >= 1.
+    iterations : int
+        SQP iterations per solve, >= 1 (1: the real-time iteration).
+    max_iter : int
+        OSQP iteration limit per QP, >= 1.
+    disturbance_gain : float
+        Gain of the input-disturbance update per MPC period, in [0, 1].
+    tolerance : float
+        OSQP's absolute and relative tolerances, > 0.
+    compile : bool
+        Whether CasADi compiles the prediction's linearization to C (see the module).
+
+    Raises
+    ------
+    DesignError
+        On any bad parameter (one-line message), or if the steady state at the first
+        target cannot be found.
+    """
+
+    def __init__(
+        self,
+        dynamics: ca.Function,
+        *,
+        dt: float,
+        q: ArrayLike,
+        rho: float,
+        period: float = 0.05,
+        horizon: int = 80,
+        u_max: float = 4.0,
+        theta_max: float = 1.0,
+        r_lin: float = 0.5,
+        theta_guess: float = 0.0,
+        substeps: int = 1,
+        iterations: int = 1,
+        max_iter: int = 4000,
+        disturbance_gain: float = 0.5,
+        tolerance: float = 1e-4,
+        compile: bool = False,
+    ) -> None:
+        self._f = _check_dynamics(dynamics)
+        dt = positive_scalar(dt, "dt")
+        Q, R = lqr_weights(q, rho)
+        self._q, self._rho = tuple(np.diag(Q)), float(R[0, 0])
+        self._Q, self._R = Q, R
+        period = positive_scalar(period, "period")
+        ratio = period / dt
+        hold = round(ratio)
+        if hold < 1 or abs(ratio - hold) > _MULTIPLE_RTOL * ratio:
+            raise DesignError(
+                f"period must be a whole multiple of the control period {dt:g} s, "
+                f"got {period:g} s ({ratio:.6g} control periods)"
+            )
+        self._period, self._hold = period, hold
+        self._N = count(horizon, "horizon", 1)
+        self._u_max = positive_scalar(u_max, "u_max")
+        self._theta_max = positive_scalar(theta_max, "theta_max")
+        self._theta_guess = finite_scalar(theta_guess, "theta_guess")
+        substeps = count(substeps, "substeps", 1)
+        self._iterations = count(iterations, "iterations", 1)
+        max_iter = count(max_iter, "max_iter", 1)
+        gain = finite_scalar(disturbance_gain, "disturbance_gain")
+        if not 0.0 <= gain <= 1.0:
+            raise DesignError(f"disturbance_gain must be in [0, 1], got {gain:g}")
+        self._gain = gain
+        tolerance = positive_scalar(tolerance, "tolerance")
+        if not isinstance(compile, bool | np.bool_):
+            raise DesignError(f"compile must be True or False, got {compile!r}")
+
+        self._F = period_model(self._f, period, substeps, bool(compile))
+        self._F_map = self._F.map(self._N)
+        x, u = ca.SX.sym("x", N_STATES), ca.SX.sym("u")
+        self._jacobian = ca.Function(
+            "jacobian", [x, u], [ca.jacobian(self._f(x, u), x), ca.jacobian(self._f(x, u), u)]
+        )
+        self._target_newton = _target_solver(self._f)
+        self._d = 0.0
+        self._steady = np.array([self._theta_guess, 0.0])
+        x_lin, u_lin = self._target(finite_scalar(r_lin, "r_lin"))
+        _, A, B = self._F(x_lin, u_lin)
+        stage = (np.tile(np.asarray(A), (self._N, 1, 1)), np.tile(np.asarray(B).T, (self._N, 1)))
+        self._setup_qp(max_iter, tolerance, self._weights(x_lin, u_lin), stage)
+        self._max_iter = max_iter
+        self.reset([0.0, 0.0, 0.0, 0.0])
+
+    # -- set-up -------------------------------------------------------------------------
+
+    def _setup_qp(
+        self,
+        max_iter: int,
+        tolerance: float,
+        hessian: NDArray[np.float64],
+        stage: tuple[NDArray[np.float64], NDArray[np.float64]],
+    ) -> None:
+        """Set OSQP up on the QP's fixed pattern, its Hessian and a linearization ``(A_k, B_k)``.
+
+        OSQP scales the problem once, at set-up, so it is set up on representative values.
+
+        Variables ``z = [x_0, ..., x_N, u_0, ..., u_{N-1}]`` (absolute). The Hessian: per
+        stage the upper triangle of the 5x5 block of ``(x_k, u_k)``, then the terminal 4x4
+        block of ``x_N``. The constraint rows: ``x_0 = x_meas``; per stage
+        ``A_k x_k + B_k u_k - x_{k+1} = -c_k`` (entries A_k row-major, B_k, -I); ``theta`` of
+        ``x_1 ... x_N``; ``u_0 ... u_{N-1}``.
+        """
+        n, N = N_STATES, self._N
+        nx = n * (N + 1)
+        self._nx, self._nz = nx, nx + N
+        k = np.arange(N)[:, None]
+        # stage k's variable j: x_k[j] for j < n, u_k for j == n
+        a, b = _STAGE_TRIU
+        column = lambda j: np.where(j < n, n * k + j, nx + k)  # noqa: E731
+        t_a, t_b = _TERMINAL_TRIU
+        self._hessian = _Pattern(
+            np.concatenate([column(a).ravel(), nx - n + t_a]),
+            np.concatenate([column(b).ravel(), nx - n + t_b]),
+            (self._nz, self._nz),
+        )
+        ar, ac = np.indices((n, n)).reshape(2, -1)
+        eye = np.arange(n)
+        next_rows = n * (k + 1) + eye
+        stage_rows = np.hstack([n * (k + 1) + ar, next_rows, next_rows])
+        stage_cols = np.hstack([n * k + ac, np.broadcast_to(nx + k, (N, n)), next_rows])
+        k = k.ravel()
+        self._constraints = _Pattern(
+            np.concatenate([eye, stage_rows.ravel(), nx + k, nx + N + k]),
+            np.concatenate([eye, stage_cols.ravel(), n * (k + 1) + I_THETA, nx + k]),
+            (nx + 2 * N, self._nz),
+        )
+        self._m = nx + 2 * N
+        self._lower = np.empty(self._m)
+        self._upper = np.empty(self._m)
+        self._lower[nx : nx + N] = -self._theta_max
+        self._upper[nx : nx + N] = self._theta_max
+        self._lower[nx + N :] = -self._u_max
+        self._upper[nx + N :] = self._u_max
+        settings = {
+            "verbose": False,
+            "rho": _RHO0,
+            "eps_abs": tolerance,
+            "eps_rel": tolerance,
+            "max_iter": max_iter,
+            "warm_starting": True,
+            "polishing": False,
+            # a fixed interval: OSQP's default 0 would adapt rho by wall time, not reproducibly
+            "adaptive_rho_interval": 25,
+            "check_termination": 5,
+        }
+        self._usable = _usable_statuses()
+        self._max_iter_status = _osqp().SolverStatus.OSQP_MAX_ITER_REACHED
+        self._prob = _osqp().OSQP()
+        self._prob.setup(
+            self._hessian.csc(hessian),
+            np.zeros(self._nz),
+            self._constraints.csc(self._constraint_values(*stage)),
+            np.full(self._m, -np.inf),
+            np.full(self._m, np.inf),
+            **settings,
+        )
+
+    # -- properties ---------------------------------------------------------------------
+
+    @property
+    def period(self) -> float:
+        """The MPC's sampling period, s."""
+        return self._period
+
+    @property
+    def horizon(self) -> int:
+        """The number of moves predicted."""
+        return self._N
+
+    @property
+    def disturbance(self) -> float:
+        """The current input-disturbance estimate ``d``, V."""
+        return self._d
+
+    @property
+    def lqr(self) -> LqrDesign:
+        """The sampled LQR design at ``r_lin`` the cost and the terminal cost come from."""
+        return self._design
+
+    @property
+    def solve_times(self) -> NDArray[np.float64]:
+        """Wall time of each solve (linearization and QPs) since the last reset, s."""
+        return np.array(self._solve_times)
+
+    @property
+    def solve_iterations(self) -> NDArray[np.int64]:
+        """OSQP's iterations of each solve since the last reset (summed over its QPs)."""
+        return np.array(self._solve_iterations, dtype=np.int64)
+
+    @property
+    def prediction(self) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+        """The current plan: predicted states (horizon + 1, 4) and voltages (horizon,).
+
+        From the instant of the last solve, SI units and V; None before any solve.
+        """
+        if self._plan_x is None or self._plan_u is None:
+            return None
+        return self._plan_x.copy(), self._plan_u.copy()
+
+    # -- the loop's protocol ------------------------------------------------------------
+
+    def reset(self, x0: ArrayLike) -> None:
+        """Clear the disturbance estimate, the plan, the target and the counters.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (4,)
+            The state the run starts from, SI units; checked, otherwise unused.
+        """
+        state_vector(x0, "x0")
+        self._d = 0.0
+        self._x_prev: NDArray[np.float64] | None = None
+        self._u_sum = 0.0
+        self._countdown = 0
+        self._u_hold = 0.0
+        self._plan_x: NDArray[np.float64] | None = None
+        self._plan_u: NDArray[np.float64] | None = None
+        self._y: NDArray[np.float64] | None = None
+        self._steady = np.array([self._theta_guess, 0.0])  # (theta_s, u_s): Newton's guess
+        self._solve_times: list[float] = []
+        self._solve_iterations: list[int] = []
+        self._limit_hits = 0
+        self._failures = 0
+        self._prob.update_settings(rho=_RHO0)
+        self._prob.warm_start(x=np.zeros(self._nz), y=np.zeros(self._m))
+
+    def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
+        """Return the voltage to hold over the coming control period, V.
+
+        Solves every ``period / dt``-th call (the first after :meth:`reset` included) and
+        returns the held first move in between.
+
+        Parameters
+        ----------
+        observation : Observation
+            Its ``state`` (SI units) is required.
+        r_ref : float
+            Ball-position reference, m (read at the solving calls).
+        u_applied_prev : float
+            Voltage applied over the control period just ended, V.
+
+        Returns
+        -------
+        float
+            The voltage, V, within ``[-u_max, u_max]``.
+
+        Raises
+        ------
+        DesignError
+            If ``observation.state`` is None or not finite, ``r_ref`` or the applied
+            voltages are not finite, or no steady state holds the ball at ``r_ref``.
+        """
+        if observation.state is None:
+            raise DesignError(
+                "NonlinearMpc needs observation.state (full-state feedback), got None"
+            )
+        if self._x_prev is not None:
+            self._u_sum += u_applied_prev
+        if self._countdown > 0:
+            self._countdown -= 1
+            return self._u_hold
+        x = state_vector(observation.state, "observation.state")
+        r_ref = finite_scalar(r_ref, "r_ref")
+        if self._x_prev is not None:
+            u_prev = finite_scalar(self._u_sum / self._hold, "the applied voltage")
+            predicted, _, B = self._F(self._x_prev, u_prev + self._d)
+            B = np.asarray(B).ravel()
+            e = x - np.asarray(predicted).ravel()
+            self._d += self._gain * float(B @ e) / float(B @ B)
+        self._x_prev = x
+        self._u_sum = 0.0
+        self._countdown = self._hold - 1
+        start = time.perf_counter()
+        self._u_hold = self._solve(x, r_ref)
+        self._solve_times.append(time.perf_counter() - start)
+        return self._u_hold
+
+    def diagnostics(self) -> dict[str, float]:
+        """Return the solver's statistics since the last reset (JSON-ready).
+
+        Returns
+        -------
+        dict
+            ``nmpc_solves`` (int), ``nmpc_iteration_limit_share`` (the fraction of QPs that
+            reached ``max_iter``) and ``nmpc_failed_solves`` (int: the QPs whose plan was
+            replaced by the previous one).
+        """
+        solves = len(self._solve_times)
+        qps = solves * self._iterations
+        return {
+            "nmpc_solves": solves,
+            "nmpc_iteration_limit_share": self._limit_hits / qps if qps else 0.0,
+            "nmpc_failed_solves": self._failures,
+        }
+
+    # -- one solve ----------------------------------------------------------------------
+
+    def _target(self, r_ref: float) -> tuple[NDArray[np.float64], float]:
+        """The steady state ``(x_s, u_s)`` holding the ball at ``r_ref`` against ``d``."""
+        steady = np.asarray(self._target_newton(self._steady, [r_ref, self._d])).ravel()
+        x_s = np.array([steady[0], 0.0, r_ref, 0.0])
+        if not np.all(np.isfinite(steady)) or not np.allclose(
+            np.asarray(self._f(x_s, steady[1] + self._d)).ravel(), 0.0, atol=1e-9
+        ):
+            raise DesignError(f"no steady state holds the ball at r = {r_ref:g} m")
+        self._steady = steady
+        return x_s, float(steady[1])
+
+    def _weights(self, x_s: NDArray[np.float64], u_s: float) -> NDArray[np.float64]:
+        """The QP's Hessian entries: the sampled cost and the DLQR at the steady state given."""
+        A, B = (np.asarray(M) for M in self._jacobian(x_s, u_s + self._d))
+        self._design = design_dlqr(A, B.ravel(), self._q, self._rho, self._period)
+        Qd, Nd, Rd = sampled_cost(A, B, self._Q, self._R, self._period)
+        W = np.block([[Qd, Nd], [Nd.T, Rd]])
+        self._W, self._P = W, self._design.P
+        return np.concatenate(
+            [np.tile(2.0 * W[_STAGE_TRIU], self._N), 2.0 * self._P[_TERMINAL_TRIU]]
+        )
+
+    def _constraint_values(self, A: NDArray[np.float64], B: NDArray[np.float64]) -> NDArray:
+        """The constraint matrix's entries at the stages' ``A_k`` (N, 4, 4) and ``B_k`` (N, 4)."""
+        n, N = N_STATES, self._N
+        stage = np.hstack([A.reshape(N, n * n), B, -np.ones((N, n))])
+        return np.concatenate([np.ones(n), stage.ravel(), np.ones(2 * N)])
+
+    def _solve(self, x: NDArray[np.float64], r_ref: float) -> float:
+        """Run the SQP iterations from the measured ``x`` and return the first move, V."""
+        n, N = N_STATES, self._N
+        x_s, u_s = self._target(r_ref)
+        stage = self._W @ np.append(x_s, u_s)
+        linear = -2.0 * np.concatenate([np.tile(stage[:n], N), self._P @ x_s, np.full(N, stage[n])])
+        guess = self._shifted_plan(x, x_s, u_s)
+        y = self._shifted_duals()
+        for _ in range(self._iterations):
+            guess, y = self._sqp_step(x, guess, y, linear)
+        plan_x, plan_u = guess
+        u = float(plan_u[0])
+        u = min(max(u, -self._u_max), self._u_max)
+        if not math.isfinite(u):
+            raise DesignError(f"the NMPC voltage is not finite for x = {x.tolist()}")
+        self._plan_x, self._plan_u, self._y = plan_x, plan_u, y
+        return u
+
+    def _sqp_step(
+        self,
+        x: NDArray[np.float64],
+        guess: tuple[NDArray[np.float64], NDArray[np.float64]],
+        y: NDArray[np.float64],
+        linear: NDArray[np.float64],
+    ) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]:
+        """One SQP step: linearize at ``guess``, solve the QP, return the new plan and duals."""
+        n, N, nx = N_STATES, self._N, self._nx
+        xg, ug = guess
+        ends, A, B = self._F_map(xg[:-1].T, ug[None, :] + self._d)
+        ends = np.asarray(ends).T  # (N, 4)
+        A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)  # (N, 4, 4)
+        B = np.asarray(B).T  # (N, 4)
+        c = ends - np.einsum("kij,kj->ki", A, xg[:-1]) - B * ug[:, None]
+        self._lower[:n] = x
+        self._upper[:n] = x
+        self._lower[n:nx] = -c.ravel()
+        self._upper[n:nx] = -c.ravel()
+        self._prob.update(
+            q=linear,
+            Ax=self._constraints.data(self._constraint_values(A, B)),
+            l=self._lower,
+            u=self._upper,
+        )
+        self._prob.warm_start(x=np.concatenate([xg.ravel(), ug]), y=y)
+        result = self._prob.solve(raise_error=False)
+        info = result.info
+        self._solve_iterations.append(int(info.iter))
+        if info.iter >= self._max_iter or info.status_val == self._max_iter_status:
+            self._limit_hits += 1
+        z = result.x
+        if info.status_val in self._usable and z is not None and np.all(np.isfinite(z)):
+            return (z[:nx].reshape(N + 1, n), z[nx:].copy()), np.array(result.y)
+        self._failures += 1
+        return guess, y
+
+    def _shifted_plan(
+        self, x: NDArray[np.float64], x_s: NDArray[np.float64], u_s: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The last plan advanced one period (its last move the LQR law), ``x`` first.
+
+        Before the first plan: the measured state held, the target's voltage.
+        """
+        N = self._N
+        if self._plan_x is None or self._plan_u is None:
+            return np.tile(x, (N + 1, 1)), np.full(N, u_s)
+        plan_x = np.empty_like(self._plan_x)
+        plan_u = np.empty_like(self._plan_u)
+        plan_x[:-1] = self._plan_x[1:]
+        plan_u[:-1] = self._plan_u[1:]
+        last = self._plan_x[-1]
+        u_last = u_s - float(self._design.K @ (last - x_s))
+        plan_u[-1] = min(max(u_last, -self._u_max), self._u_max)
+        plan_x[-1] = np.asarray(self._F(last, plan_u[-1] + self._d)[0]).ravel()
+        plan_x[0] = x
+        return plan_x, plan_u
+
+    def _shifted_duals(self) -> NDArray[np.float64]:
+        """The last solve's dual variables advanced one step (zeros appended)."""
+        y = np.zeros(self._m)
+        if self._y is None:
+            return y
+        n, N, nx = N_STATES, self._N, self._nx
+        y[: nx - n] = self._y[n:nx]
+        y[nx : nx + N - 1] = self._y[nx + 1 : nx + N]
+        y[nx + N : -1] = self._y[nx + N + 1 :]
+        return y
