@@ -118,7 +118,9 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
     rates.update(_render_fps(p, 30 if quick else 120))
-    rates.update(_mpc_solve_ms(p, "step-0.5-0.3" if quick else "step-0.2-0.8"))
+    solve_case = "step-0.5-0.3" if quick else "step-0.2-0.8"
+    rates.update(_solve_ms(p, "mpc", solve_case))
+    rates.update(_solve_ms(p, "nmpc", solve_case))
     # one control period's physics at the bare rate, and an MPC solve on top of it
     rates["physics_ms_per_period"] = (
         1e3 * steps_per(SAMPLE_PERIOD, plant.timestep) / rates["mj_step_per_s"]
@@ -126,6 +128,10 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     rates["mpc_p99_and_physics_over_period"] = (
         rates["mpc_solve_ms_p99"] + rates["physics_ms_per_period"]
     ) / (1e3 * SAMPLE_PERIOD)
+    # the NMPC solves once per its own period (holding its move): its solve against that
+    rates["nmpc_p99_over_period"] = rates["nmpc_solve_ms_p99"] / (
+        1e3 * catalog.TRACKING.mpc_period
+    )
     rates["real_time_factor"] = rates["closed_loop_steps_per_s"] * plant.timestep
     rates["closed_loop_over_mj_step"] = rates["closed_loop_steps_per_s"] / rates["mj_step_per_s"]
     rates["batch_over_mj_step"] = rates["batch_steps_per_s"] / rates["mj_step_per_s"]
@@ -176,13 +182,17 @@ def _env_loop(
     return work
 
 
-def _mpc_solve_ms(p: BallBeamParams, case_name: str) -> dict[str, float]:
-    """Median and 99th percentile of the MPC's OSQP solves over a benchmark case, ms."""
+def _solve_ms(p: BallBeamParams, name: str, case_name: str) -> dict[str, float]:
+    """Median and 99th percentile of the solves of the built-in ``name`` over a case, ms.
+
+    ``mpc``: its OSQP solves; ``nmpc``: its whole real-time iterations (the linearization
+    along the shifted plan and the QP). Keyed ``{name}_solve_ms_median`` and ``_p99``.
+    """
     plant = make_plant("mujoco", p)
-    mpc = catalog.build("mpc", plant, "true")
-    benchmark.run_on(suite.case(case_name, p.beam_length), plant, mpc)
-    median, p99 = np.percentile(1e3 * mpc.solve_times, [50.0, 99.0])
-    return {"mpc_solve_ms_median": float(median), "mpc_solve_ms_p99": float(p99)}
+    controller = catalog.build(name, plant, "true")
+    benchmark.run_on(suite.case(case_name, p.beam_length), plant, controller)
+    median, p99 = np.percentile(1e3 * controller.solve_times, [50.0, 99.0])
+    return {f"{name}_solve_ms_median": float(median), f"{name}_solve_ms_p99": float(p99)}
 
 
 def _render_fps(p: BallBeamParams, frames: int) -> dict[str, float]:

@@ -1,6 +1,6 @@
 """Control theory for the ball and beam: regulators, estimators, tracking controllers, margins.
 
-Pure numpy / scipy / python-control / osqp; never imports mujoco. State
+Pure numpy / scipy / python-control / osqp (and CasADi for the NMPC); never imports mujoco. State
 ``x = [theta, theta_dot, r, r_dot]`` (rad, rad/s, m, m/s), input ``u`` = motor voltage (V),
 measured outputs ``y = [theta, r]``. Bad design input raises :class:`DesignError`.
 
@@ -33,7 +33,9 @@ What it holds, by module (every name below is exported here too):
   (:class:`TrimTable`, :class:`GainSchedule`, :class:`ScheduledLqr`);
   :mod:`~controllers.tvlqr`: time-varying LQR along a plan (:class:`TimeVaryingLqr`,
   :class:`TrackingPlan`, :func:`nominal_trajectory`, :func:`time_varying_gains`);
-  :mod:`~controllers.mpc`: :class:`LinearMpc`, constrained linear MPC on OSQP.
+  :mod:`~controllers.mpc`: :class:`LinearMpc`, constrained linear MPC on OSQP;
+  :mod:`~controllers.nmpc`: :class:`NonlinearMpc`, nonlinear MPC by real-time iterations
+  on a CasADi model (:func:`period_model`, its held period and Jacobians).
 * Classical. :mod:`~controllers.cascade`: Quanser's BB01 laboratory cascade
   (:class:`QuanserCascade`, :class:`CascadeGains`, :class:`HighPass`), a PV servo loop
   inside a PD ball loop, and its design formulas (:func:`damping_for_overshoot`,
@@ -109,11 +111,12 @@ from controllers.margins import (
 from controllers.rig_model import RigModel
 from controllers.state_feedback import StateFeedback
 
-#: Imported on first use (scipy.interpolate, scipy.optimize, scipy.sparse).
+#: Imported on first use (scipy.interpolate, scipy.optimize, scipy.sparse, casadi).
 _LAZY = {
     "controllers.dynamics_map": ("DynamicsMap",),
     "controllers.estimation.extended": ("ModelResidual",),
     "controllers.mpc": ("LinearMpc",),
+    "controllers.nmpc": ("NonlinearMpc", "period_model"),
     "controllers.schedule": ("GainSchedule", "ScheduledLqr", "TrimTable"),
     "controllers.trajectory": ("RestToRest", "StepPlanner"),
     "controllers.tvlqr": (
@@ -154,6 +157,7 @@ __all__ = [
     "MultiRateEstimator",
     "MultiRateKalman",
     "MultiRateModel",
+    "NonlinearMpc",
     "Observation",
     "ObserverDesign",
     "OnEstimate",
@@ -186,6 +190,7 @@ __all__ = [
     "multirate_model",
     "nominal_trajectory",
     "periodic_kalman_gains",
+    "period_model",
     "periodic_margins",
     "predict_covariance",
     "quantization_variance",

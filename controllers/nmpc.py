@@ -66,9 +66,8 @@ from controllers.base import Controller, Observation
 from controllers.discretize import sampled_cost
 from controllers.errors import DesignError
 from controllers.lqr import LqrDesign, design_dlqr, lqr_weights
-from controllers.mpc import _RHO0, _MULTIPLE_RTOL, _osqp, _usable_statuses
+from controllers.mpc import _MULTIPLE_RTOL, _RHO0, _osqp, _usable_statuses
 from controllers.validation import (
-    I_R,
     I_THETA,
     N_STATES,
     count,
@@ -330,15 +329,19 @@ class NonlinearMpc(Controller):
         }
         self._usable = _usable_statuses()
         self._max_iter_status = _osqp().SolverStatus.OSQP_MAX_ITER_REACHED
-        self._prob = _osqp().OSQP()
-        self._prob.setup(
+        self._setup = (
             self._hessian.csc(hessian),
             np.zeros(self._nz),
             self._constraints.csc(self._constraint_values(*stage)),
             np.full(self._m, -np.inf),
             np.full(self._m, np.inf),
-            **settings,
         )
+        self._settings = settings
+
+    def _new_solver(self) -> None:
+        """A fresh OSQP on copies of the set-up data (OSQP works in the arrays it is given)."""
+        self._prob = _osqp().OSQP()
+        self._prob.setup(*(data.copy() for data in self._setup), **self._settings)
 
     # -- properties ---------------------------------------------------------------------
 
@@ -361,6 +364,18 @@ class NonlinearMpc(Controller):
     def lqr(self) -> LqrDesign:
         """The sampled LQR design at ``r_lin`` the cost and the terminal cost come from."""
         return self._design
+
+    @property
+    def stage_weight(self) -> NDArray[np.float64]:
+        """The per-period weight of ``(x - x_s, u - u_s)``, shape (5, 5) (a fresh array)."""
+        return self._W.copy()
+
+    @property
+    def target(self) -> tuple[NDArray[np.float64], float] | None:
+        """The last solve's steady-state target ``(x_s, u_s)``, SI units and V; None before."""
+        if self._x_s is None:
+            return None
+        return self._x_s.copy(), self._u_s
 
     @property
     def solve_times(self) -> NDArray[np.float64]:
@@ -402,12 +417,13 @@ class NonlinearMpc(Controller):
         self._plan_u: NDArray[np.float64] | None = None
         self._y: NDArray[np.float64] | None = None
         self._steady = np.array([self._theta_guess, 0.0])  # (theta_s, u_s): Newton's guess
+        self._x_s: NDArray[np.float64] | None = None
+        self._u_s = 0.0
         self._solve_times: list[float] = []
         self._solve_iterations: list[int] = []
         self._limit_hits = 0
         self._failures = 0
-        self._prob.update_settings(rho=_RHO0)
-        self._prob.warm_start(x=np.zeros(self._nz), y=np.zeros(self._m))
+        self._new_solver()
 
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """Return the voltage to hold over the coming control period, V.
@@ -512,6 +528,7 @@ class NonlinearMpc(Controller):
         """Run the SQP iterations from the measured ``x`` and return the first move, V."""
         n, N = N_STATES, self._N
         x_s, u_s = self._target(r_ref)
+        self._x_s, self._u_s = x_s, u_s
         stage = self._W @ np.append(x_s, u_s)
         linear = -2.0 * np.concatenate([np.tile(stage[:n], N), self._P @ x_s, np.full(N, stage[n])])
         guess = self._shifted_plan(x, x_s, u_s)

@@ -15,12 +15,14 @@ fractions are the metres they were (a fraction times 1.0 is itself, exactly).
 from __future__ import annotations
 
 import math
+import shutil
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
+from bbmujoco.analysis.metrics import TRACKING_WEIGHT_R, TRACKING_WEIGHT_U
 from bbmujoco.analysis.model_map import ModelTables
 from bbmujoco.errors import UserError
 from bbmujoco.machine.params import BallBeamParams
@@ -30,6 +32,7 @@ from controllers import Controller, MultiRateEstimator, OnEstimate
 
 if TYPE_CHECKING:
     from controllers.mpc import LinearMpc
+    from controllers.nmpc import NonlinearMpc
     from controllers.schedule import GainSchedule, ScheduledLqr
     from controllers.tvlqr import TimeVaryingLqr
 
@@ -37,7 +40,7 @@ if TYPE_CHECKING:
 # spline imports cost a command that builds none of them (a trim, a replay) a second.
 
 #: The built-in controllers: the report's LQR (and its LQG form) and the tracking ones.
-BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc")
+BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc", "nmpc")
 #: What a controller may feed on: the true state, or the rig's Kalman estimate.
 ESTIMATORS = ("true", "kalman")
 #: The linearization point of the report's design and of the rig's Kalman filter, a
@@ -105,6 +108,8 @@ def build(
         inner: Controller = tvlqr(plant, tables, s)
     elif name == "scheduled":
         inner = scheduled(plant, tables, s)
+    elif name == "nmpc":
+        inner = nmpc(plant, s)
     else:
         inner = mpc(plant, s)
     if estimator == "true":
@@ -159,17 +164,19 @@ class TrackingDesign:
     integral_band : float
         Ball error below which ``scheduled`` integrates, a fraction of the beam.
     mpc_period : float
-        The MPC's own period, s (a multiple of the 10 ms control period).
+        The MPC's and the NMPC's own period, s (a multiple of the 10 ms control period).
     mpc_horizon : int
-        Its prediction horizon, MPC periods.
+        Their prediction horizon, MPC periods.
     theta_max : float
-        The MPC's hard bound on the gear angle, rad (a margin below top dead centre, where
-        the linear model's ball acceleration is still within 20 % of the machine's, and
-        inside the course score's 60 degrees); at most :attr:`stop_share` of the stops.
+        The MPC's and the NMPC's hard bound on the gear angle, rad (a margin below top dead
+        centre, where the linear model's ball acceleration is still within 20 % of the
+        machine's, and inside the course score's 60 degrees); at most :attr:`stop_share` of
+        the stops.
     stop_share : float
         Share of the machine's stops (``servo_range``) the gear-angle grid and bound keep.
     disturbance_gain : float
-        Share of each period's prediction error the MPC's input-disturbance estimate takes.
+        Share of each period's prediction error the MPC's and the NMPC's input-disturbance
+        estimates take.
     """
 
     r_grid: tuple[float, ...] = tuple(np.round(np.linspace(0.1, 0.9, 9), 12))
@@ -270,6 +277,34 @@ def mpc(plant: PlantModel, s: TrackingDesign) -> LinearMpc:
         u_max=p.rated_voltage,
         theta_max=s.theta_max_of(p),
         disturbance_gain=s.disturbance_gain,
+    )
+
+
+def nmpc(plant: PlantModel, s: TrackingDesign) -> NonlinearMpc:
+    """Nonlinear MPC on the oracle's model of ``plant``'s machine, its cost the score's.
+
+    The model is :func:`bbmujoco.machine.symbolic.dynamics` of the machine (the plant is
+    not linearized: the NMPC's model is the machine's own), its prediction compiled to C
+    when a C compiler is on the PATH (once per machine in a process). The cost weighs the
+    ball error and the voltage as the score does (``TRACKING_WEIGHT_R``,
+    ``TRACKING_WEIGHT_U``), about the steady state.
+    """
+    from bbmujoco.machine.symbolic import dynamics
+    from controllers.nmpc import NonlinearMpc
+
+    p = plant.params
+    return NonlinearMpc(
+        dynamics(p),
+        dt=CONTROL_PERIOD,
+        q=(0.0, 0.0, TRACKING_WEIGHT_R, 0.0),
+        rho=TRACKING_WEIGHT_U,
+        period=s.mpc_period,
+        horizon=s.mpc_horizon,
+        u_max=p.rated_voltage,
+        theta_max=s.theta_max_of(p),
+        r_lin=mid_beam(p),
+        disturbance_gain=s.disturbance_gain,
+        compile=shutil.which("cc") is not None,
     )
 
 
