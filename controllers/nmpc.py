@@ -100,19 +100,41 @@ def _check_dynamics(dynamics: object) -> ca.Function:
 def period_model(dynamics: ca.Function, period: float, substeps: int, compile: bool) -> ca.Function:
     """``F(x, u) -> (x_next, A, B)``: one held period of ``dynamics`` and its Jacobians.
 
-    ``substeps`` classical Runge-Kutta steps (CasADi's ``simpleRK``), expanded to scalar
-    symbols; compiled to C (``-O0``, in the temporary folder) if ``compile``. Cached: the
-    same model, period and steps share one function in a process.
+    ``substeps`` classical Runge-Kutta steps (CasADi's ``simpleRK``) of the model together
+    with its variational equations, ``S' = (df/dx) S + [0, df/du]`` from ``S = [I, 0]``:
+    Runge-Kutta on both is the derivative of Runge-Kutta on the model, so ``A = dx_next/dx``
+    and ``B = dx_next/du`` are exact. The model with its Jacobian is one function of scalar
+    symbols, compiled to C (``-O0``, in the temporary folder) if ``compile``; the steps
+    around it are CasADi's. Cached: the same model, period and steps share one function in
+    a process.
     """
-    x, u = ca.SX.sym("x", N_STATES), ca.SX.sym("u")
-    rk = ca.simpleRK(dynamics, substeps, 4)
-    end = rk(x, u, period)
-    outputs = [ca.cse(e) for e in (end, ca.jacobian(end, x), ca.jacobian(end, u))]
+    n = N_STATES
+    x, u, S = ca.SX.sym("x", n), ca.SX.sym("u"), ca.SX.sym("S", n, n + 1)
+    rates = dynamics(x, u)
+    J = ca.jacobian(rates, ca.vertcat(x, u))
+    sensitivity = J[:, :n] @ S + ca.horzcat(ca.SX(n, n), J[:, n])
     options: dict = {}
     if compile:
         jit_options = {"flags": ["-O0"], "directory": tempfile.gettempdir() + "/"}
         options = {"jit": True, "compiler": "shell", "jit_options": jit_options}
-    return ca.Function("nmpc_period", [x, u], outputs, ["x", "u"], ["x_next", "A", "B"], options)
+    augmented = ca.Function(
+        "variational",
+        [ca.vertcat(x, ca.vec(S)), u],
+        [ca.cse(ca.vertcat(rates, ca.vec(sensitivity)))],
+        options,
+    )
+    rk = ca.simpleRK(augmented, substeps, 4)
+    x, u = ca.MX.sym("x", n), ca.MX.sym("u")
+    start = ca.vertcat(x, ca.vec(ca.DM.eye(n + 1)[:n, :]))
+    end = rk(start, u, period)
+    derivative = ca.reshape(end[n:], n, n + 1)
+    return ca.Function(
+        "nmpc_period",
+        [x, u],
+        [end[:n], derivative[:, :n], derivative[:, n]],
+        ["x", "u"],
+        ["x_next", "A", "B"],
+    )
 
 
 def _target_solver(dynamics: ca.Function) -> ca.Function:
