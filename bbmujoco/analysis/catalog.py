@@ -318,7 +318,8 @@ def describe(name: str, plant: PlantModel) -> dict:
 
     ``tvlqr``: its trims, regulation gains and the plan of :data:`SHOWN_MOVE` (duration,
     peaks, the gains at its start, middle and end). ``scheduled``: its trims and gains
-    over the grid. ``mpc``: its rate, horizon, constraints and the LQR law it is built on.
+    over the grid. ``mpc``, ``nmpc``: the rate, horizon, constraints and the LQR law the
+    cost comes from (the NMPC's at mid-beam, its terminal cost's).
     """
     s, p = TRACKING, plant.params
     tables = s.tables(plant)
@@ -344,8 +345,8 @@ def describe(name: str, plant: PlantModel) -> dict:
         }
     if name == "scheduled":
         return {"schedule": _schedule_doc(scheduled(plant, tables, s).schedule)}
-    if name == "mpc":
-        controller = mpc(plant, s)
+    if name in ("mpc", "nmpc"):
+        controller = mpc(plant, s) if name == "mpc" else nmpc(plant, s)
         return {
             "period": controller.period,
             "horizon": controller.horizon,
@@ -354,7 +355,7 @@ def describe(name: str, plant: PlantModel) -> dict:
             "theta_max": s.theta_max_of(p),
             "K": controller.lqr.K.tolist(),
         }
-    raise UserError(f"describe takes tvlqr, scheduled or mpc, got {name!r}")
+    raise UserError(f"describe takes tvlqr, scheduled, mpc or nmpc, got {name!r}")
 
 
 def _schedule_doc(schedule: GainSchedule) -> dict:

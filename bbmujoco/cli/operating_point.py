@@ -30,7 +30,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
                 choices=catalog.BUILT_IN,
                 default="lqr",
                 help="what to design: the report's LQR and observer (lqr, lqg; at --r) or a "
-                "tracking controller (tvlqr, scheduled, mpc)",
+                "tracking controller (tvlqr, scheduled, mpc, nmpc)",
             )
         p.add_argument("--r", type=a.finite, help="ball position, m (default: mid-beam)")
         a.add_json(p)
