@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
-from bbmujoco.analysis.metrics import TRACKING_WEIGHT_R, TRACKING_WEIGHT_U
+from bbmujoco.analysis.metrics import FAILURE_ANGLE, TRACKING_WEIGHT_R, TRACKING_WEIGHT_U
 from bbmujoco.analysis.model_map import ModelTables
 from bbmujoco.errors import UserError
 from bbmujoco.machine.params import BallBeamParams
@@ -168,10 +168,15 @@ class TrackingDesign:
     mpc_horizon : int
         Their prediction horizon, MPC periods.
     theta_max : float
-        The MPC's and the NMPC's hard bound on the gear angle, rad (a margin below top dead
-        centre, where the linear model's ball acceleration is still within 20 % of the
-        machine's, and inside the course score's 60 degrees); at most :attr:`stop_share` of
-        the stops.
+        The MPC's hard bound on the gear angle, rad (a margin below top dead centre, where
+        the linear model's ball acceleration is still within 20 % of the machine's, and
+        inside the course score's 60 degrees); at most :attr:`stop_share` of the stops.
+    nmpc_theta_margin : float
+        The NMPC's bound on the gear angle lies this far inside the score's failure angle
+        (60 degrees), rad, and at most :attr:`stop_share` of the stops: its model holds
+        up to the failure angle, so the margin is for what it does not see between its
+        instants (the gear passed a 1.0 rad bound by 0.05 rad on the Kalman estimate with
+        1 % motor noise, and reached the failure angle).
     stop_share : float
         Share of the machine's stops (``servo_range``) the gear-angle grid and bound keep.
     disturbance_gain : float
@@ -194,6 +199,7 @@ class TrackingDesign:
     mpc_period: float = 0.05
     mpc_horizon: int = 80
     theta_max: float = 1.0
+    nmpc_theta_margin: float = 0.08
     disturbance_gain: float = 0.5
     stop_share: float = 0.9
 
@@ -210,6 +216,10 @@ class TrackingDesign:
     def theta_max_of(self, p: BallBeamParams) -> float:
         """:attr:`theta_max` on machine ``p``, rad: inside its stops."""
         return min(self.theta_max, self.stop_share * p.servo_range)
+
+    def nmpc_theta_max_of(self, p: BallBeamParams) -> float:
+        """The NMPC's gear-angle bound on machine ``p``, rad (:attr:`nmpc_theta_margin`)."""
+        return min(FAILURE_ANGLE - self.nmpc_theta_margin, self.stop_share * p.servo_range)
 
     def acceleration_of(self, p: BallBeamParams) -> float:
         """The ball acceleration the machine reaches inside its stops, m/s^2.
@@ -301,7 +311,7 @@ def nmpc(plant: PlantModel, s: TrackingDesign) -> NonlinearMpc:
         period=s.mpc_period,
         horizon=s.mpc_horizon,
         u_max=p.rated_voltage,
-        theta_max=s.theta_max_of(p),
+        theta_max=s.nmpc_theta_max_of(p),
         r_lin=mid_beam(p),
         disturbance_gain=s.disturbance_gain,
         compile=shutil.which("cc") is not None,
@@ -352,7 +362,7 @@ def describe(name: str, plant: PlantModel) -> dict:
             "horizon": controller.horizon,
             "horizon_seconds": controller.period * controller.horizon,
             "u_max": p.rated_voltage,
-            "theta_max": s.theta_max_of(p),
+            "theta_max": s.theta_max_of(p) if name == "mpc" else s.nmpc_theta_max_of(p),
             "K": controller.lqr.K.tolist(),
         }
     raise UserError(f"describe takes tvlqr, scheduled, mpc or nmpc, got {name!r}")
