@@ -6,6 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from bbmujoco.analysis.catalog import TRACKING
+from bbmujoco.analysis.metrics import FAILURE_ANGLE
+from bbmujoco.machine.params import load_params
 from bbmujoco.machine.symbolic import dynamics
 from controllers import DesignError, NonlinearMpc, Observation, period_model
 
@@ -174,3 +177,10 @@ def test_it_needs_the_state(f):
     mpc = _mpc(f)
     with pytest.raises(DesignError, match="needs observation.state"):
         mpc.command(Observation(None, 0.0, 0.5), 0.5, 0.0)
+
+
+def test_the_built_in_bound_is_inside_the_failure_angle_and_the_stops(params):
+    bound = TRACKING.nmpc_theta_max_of(params)  # the report's rig turns right round
+    assert bound == FAILURE_ANGLE - TRACKING.nmpc_theta_margin and bound < FAILURE_ANGLE
+    bb01 = load_params(rig="bb01")
+    assert TRACKING.nmpc_theta_max_of(bb01) == TRACKING.stop_share * bb01.servo_range
