@@ -13,18 +13,21 @@ voltage (V), absolute values (no linearization point).
   oracle's Lagrangian model of the exact machine, :mod:`bbmujoco.machine.symbolic`), with
   a constant input disturbance ``d`` (V). One MPC period of it, the input held, is
   ``substeps`` classical Runge-Kutta steps (CasADi's ``simpleRK``):
-  ``x+ = F(x, u + d)``; CasADi differentiates it to ``A = dF/dx``, ``B = dF/du``.
+  ``x+ = F(x, u + d)``, integrated with its variational equations, which give its exact
+  Jacobians ``A = dF/dx``, ``B = dF/du`` (:func:`period_model`).
 * **Rate.** As the linear MPC's: one solve every ``period`` (a whole multiple of the
   loop's control period ``dt``), its first move held over the period.
 * **Target.** The steady state ``(x_s, u_s)`` with ``r_s = r_ref``, ``theta_dot = r_dot
   = 0`` and ``f(x_s, u_s + d) = 0``, by Newton's method (CasADi's ``rootfinder``) from the
   last target.
 * **Cost.** The continuous cost ``integral ((x - x_s)^T Q (x - x_s) + rho (u - u_s)^2) dt``
-  sampled exactly on the linearization at the target (Van Loan,
+  sampled exactly on the linearization at the steady state at ``r_lin`` (Van Loan,
   :func:`~controllers.discretize.sampled_cost`), and the terminal cost ``(x_N - x_s)^T P
   (x_N - x_s)``, ``P`` the Riccati solution of the same sampled problem
-  (:func:`~controllers.lqr.design_dlqr`): near the target and with no constraint active
-  the first move is the sampled LQR law there, as the linear MPC's is at its point.
+  (:func:`~controllers.lqr.design_dlqr`, whose law also extends the shifted plan): there,
+  with no constraint active, the first move is that sampled LQR's, as the linear MPC's is
+  at its point. The weights are set once: the horizon, not the terminal cost, carries a
+  move.
 * **Constraints** (hard): ``|u_k| <= u_max`` on every move, ``|theta_k| <= theta_max`` at
   every predicted state ``x_1 ... x_N``, at the MPC's sample instants.
 * **Real-time iteration** (Diehl, Bock and Schloeder, 2005). The nonlinear program over
@@ -34,7 +37,7 @@ voltage (V), absolute values (no linearization point).
   ``iterations`` steps per period, one by default: each linearizes ``F`` at every node of
   the current guess (one mapped CasADi call) and solves the QP in the absolute variables,
   ``x_{k+1} = A_k x_k + B_k u_k + (F(xg_k, ug_k + d) - A_k xg_k - B_k ug_k)``, by OSQP.
-  The guess is the last plan shifted by one period (its last move the LQR law at the
+  The guess is the last plan shifted by one period (its last move the LQR law about the
   target, its last state ``F`` of the one before), with the measured state as its first;
   OSQP is warm-started from it and from the shifted duals. The plan therefore improves by
   one SQP step per period while the machine moves, and with the reference at rest it
@@ -45,9 +48,10 @@ voltage (V), absolute values (no linearization point).
 * **Failures.** A QP that OSQP does not solve is counted and the previous plan, shifted,
   is kept; one that reaches the iteration limit is counted and used.
 
-With ``compile=True`` the linearization is compiled to C by CasADi's just-in-time
-compiler (needs ``cc``; a few seconds, once per model, period and number of steps in a
-process): CasADi's virtual machine evaluates it some seven times slower.
+With ``compile=True`` the model and its Jacobian are compiled to C by CasADi's
+just-in-time compiler (needs ``cc``; about a second, once per model, period and number of
+steps in a process): on CasADi's virtual machine a whole iteration takes about three
+times as long (39 against 13 ms at the median, N = 80, on a loaded 2-core machine).
 """
 
 from __future__ import annotations
