@@ -33,6 +33,9 @@ def test_bench_quick_json():
         "mpc_solve_ms_p99",
         "physics_ms_per_period",
         "mpc_p99_and_physics_over_period",
+        "nmpc_solve_ms_median",
+        "nmpc_solve_ms_p99",
+        "nmpc_p99_over_period",
     )
     assert all(rates[k] > 0 for k in keys)
     # what the physics allows, whatever the machine: the closed loop and the callback motor
