@@ -45,8 +45,11 @@ voltage (V), absolute values (no linearization point).
 * **Offset-free tracking.** Each period ``e = x - F(x_prev, u_prev + d)`` (``u_prev`` the
   average voltage applied over the last period) and ``d += disturbance_gain * B^+ e``, the
   linear MPC's update on the nonlinear prediction.
-* **Failures.** A QP that OSQP does not solve is counted and the previous plan, shifted,
-  is kept; one that reaches the iteration limit is counted and used.
+* **Failures.** A QP that OSQP does not solve, or a guess where the model has no value
+  (far off its domain: the gear over, the ball off the beam), is counted and the previous
+  plan, shifted, is kept (a plan with no value is replaced by the measured state held);
+  a QP that reaches the iteration limit is counted and used. The voltage is always
+  finite, and the disturbance estimate takes no update that is not.
 
 With ``compile=True`` the model and its Jacobian are compiled to C by CasADi's
 just-in-time compiler (needs ``cc``; about a second, once per model, period and number of
@@ -493,7 +496,9 @@ class NonlinearMpc(Controller):
             predicted, _, B = self._F(self._x_prev, u_prev + self._d)
             B = np.asarray(B).ravel()
             e = x - np.asarray(predicted).ravel()
-            self._d += self._gain * float(B @ e) / float(B @ B)
+            d = self._d + self._gain * float(B @ e) / float(B @ B)
+            if math.isfinite(d):  # not where the model has no value (the ball off the beam)
+                self._d = d
         self._x_prev = x
         self._u_sum = 0.0
         self._countdown = self._hold - 1
@@ -562,10 +567,7 @@ class NonlinearMpc(Controller):
         for _ in range(self._iterations):
             guess, y = self._sqp_step(x, guess, y, linear)
         plan_x, plan_u = guess
-        u = float(plan_u[0])
-        u = min(max(u, -self._u_max), self._u_max)
-        if not math.isfinite(u):
-            raise DesignError(f"the NMPC voltage is not finite for x = {x.tolist()}")
+        u = min(max(float(plan_u[0]), -self._u_max), self._u_max)  # finite: plans are checked
         self._plan_x, self._plan_u, self._y = plan_x, plan_u, y
         return u
 
@@ -583,6 +585,9 @@ class NonlinearMpc(Controller):
         ends = np.asarray(ends).T  # (N, 4)
         A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)  # (N, 4, 4)
         B = np.asarray(B).T  # (N, 4)
+        if not all(np.all(np.isfinite(v)) for v in (xg, ends, A, B)):
+            self._failures += 1  # a guess where the model has no value: keep it
+            return guess, y
         c = ends - np.einsum("kij,kj->ki", A, xg[:-1]) - B * ug[:, None]
         self._lower[:n] = x
         self._upper[:n] = x
@@ -611,10 +616,11 @@ class NonlinearMpc(Controller):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The last plan advanced one period (its last move the LQR law), ``x`` first.
 
-        Before the first plan: the measured state held, the target's voltage.
+        Before the first plan, or where the last plan ends off the model's domain (a state
+        it gives no value at): the measured state held, the target's voltage.
         """
         N = self._N
-        if self._plan_x is None or self._plan_u is None:
+        if self._plan_x is None or self._plan_u is None or not np.all(np.isfinite(self._plan_x)):
             return np.tile(x, (N + 1, 1)), np.full(N, u_s)
         plan_x = np.empty_like(self._plan_x)
         plan_u = np.empty_like(self._plan_u)
