@@ -49,7 +49,8 @@ voltage (V), absolute values (no linearization point).
   (far off its domain: the gear over, the ball off the beam), is counted and the previous
   plan, shifted, is kept (a plan with no value is replaced by the measured state held);
   a QP that reaches the iteration limit is counted and used. The voltage is always
-  finite, and the disturbance estimate takes no update that is not.
+  finite; the disturbance estimate takes no update that is not, and stays within
+  ``+-u_max`` (no move could offset more).
 
 With ``compile=True`` the model and its Jacobian are compiled to C by CasADi's
 just-in-time compiler (needs ``cc``; about a second, once per model, period and number of
@@ -498,7 +499,7 @@ class NonlinearMpc(Controller):
             e = x - np.asarray(predicted).ravel()
             d = self._d + self._gain * float(B @ e) / float(B @ B)
             if math.isfinite(d):  # not where the model has no value (the ball off the beam)
-                self._d = d
+                self._d = min(max(d, -self._u_max), self._u_max)  # no move offsets more
         self._x_prev = x
         self._u_sum = 0.0
         self._countdown = self._hold - 1

@@ -2,6 +2,8 @@
 nonlinear program's optimum, and its closed loop keeps its limits and its offset-free
 promise. All on the CasADi model (no MuJoCo), short horizons, CasADi's virtual machine."""
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -184,3 +186,16 @@ def test_the_built_in_bound_is_inside_the_failure_angle_and_the_stops(params):
     assert bound == FAILURE_ANGLE - TRACKING.nmpc_theta_margin and bound < FAILURE_ANGLE
     bb01 = load_params(rig="bb01")
     assert TRACKING.nmpc_theta_max_of(bb01) == TRACKING.stop_share * bb01.servo_range
+
+
+def test_a_lost_ball_gets_a_finite_voltage_not_an_exception(f):
+    """Far off the model's domain (here the ball read 1e200 m away, the gear over top dead
+    centre) the model has no value and the QPs fail; the NMPC counts them, keeps its
+    disturbance estimate within the voltage limit and still returns a voltage within it."""
+    mpc = _mpc(f, horizon=10)
+    x, u = np.array([0.0, 0.0, 0.5, 0.0]), 0.0
+    for state in [x] * 5 + [np.array([3.0, 40.0, 1e200, 15.0])] * 10:
+        u = mpc.command(Observation(state, None, None), 0.5, u)
+        assert math.isfinite(u) and abs(u) <= 4.0
+    assert mpc.diagnostics()["nmpc_failed_solves"] >= 1
+    assert abs(mpc.disturbance) <= 4.0
