@@ -586,10 +586,10 @@ class NonlinearMpc(Controller):
         ends = np.asarray(ends).T  # (N, 4)
         A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)  # (N, 4, 4)
         B = np.asarray(B).T  # (N, 4)
-        if not all(np.all(np.isfinite(v)) for v in (xg, ends, A, B)):
+        c = ends - np.einsum("kij,kj->ki", A, xg[:-1]) - B * ug[:, None]
+        if not all(np.all(np.isfinite(v)) for v in (xg, A, B, c)):
             self._failures += 1  # a guess where the model has no value: keep it
             return guess, y
-        c = ends - np.einsum("kij,kj->ki", A, xg[:-1]) - B * ug[:, None]
         self._lower[:n] = x
         self._upper[:n] = x
         self._lower[n:nx] = -c.ravel()
