@@ -1,6 +1,6 @@
 """Control theory for the ball and beam: regulators, estimators, tracking controllers, margins.
 
-Pure numpy / scipy / python-control / osqp; never imports mujoco. State
+Pure numpy / scipy / python-control / osqp (and CasADi for the NMPC); never imports mujoco. State
 ``x = [theta, theta_dot, r, r_dot]`` (rad, rad/s, m, m/s), input ``u`` = motor voltage (V),
 measured outputs ``y = [theta, r]``. Bad design input raises :class:`DesignError`.
 
@@ -37,6 +37,8 @@ What it holds, by module (every name below is exported here too):
   :mod:`~controllers.hauser`: :class:`HauserLinearization`, approximate input-output
   linearization (Hauser, Sastry and Kokotovic) on an :class:`ApproximateModel` of the
   machine, with its :class:`HauserDesign` and the saturation it nests, :func:`smooth_clip`.
+  :mod:`~controllers.nmpc`: :class:`NonlinearMpc`, nonlinear MPC by real-time iterations
+  on a CasADi model (:func:`period_model`, its held period and Jacobians).
 * Classical. :mod:`~controllers.cascade`: Quanser's BB01 laboratory cascade
   (:class:`QuanserCascade`, :class:`CascadeGains`, :class:`HighPass`), a PV servo loop
   inside a PD ball loop, and its design formulas (:func:`damping_for_overshoot`,
@@ -112,7 +114,7 @@ from controllers.margins import (
 from controllers.rig_model import RigModel
 from controllers.state_feedback import StateFeedback
 
-#: Imported on first use (scipy.interpolate, scipy.optimize, scipy.sparse).
+#: Imported on first use (scipy.interpolate, scipy.optimize, scipy.sparse, casadi).
 _LAZY = {
     "controllers.dynamics_map": ("DynamicsMap",),
     "controllers.estimation.extended": ("ModelResidual",),
@@ -123,6 +125,7 @@ _LAZY = {
         "smooth_clip",
     ),
     "controllers.mpc": ("LinearMpc",),
+    "controllers.nmpc": ("NonlinearMpc", "period_model"),
     "controllers.schedule": ("GainSchedule", "ScheduledLqr", "TrimTable"),
     "controllers.trajectory": ("RestToRest", "StepPlanner"),
     "controllers.tvlqr": (
@@ -166,6 +169,7 @@ __all__ = [
     "MultiRateEstimator",
     "MultiRateKalman",
     "MultiRateModel",
+    "NonlinearMpc",
     "Observation",
     "ObserverDesign",
     "OnEstimate",
@@ -198,6 +202,7 @@ __all__ = [
     "multirate_model",
     "nominal_trajectory",
     "periodic_kalman_gains",
+    "period_model",
     "periodic_margins",
     "predict_covariance",
     "quantization_variance",

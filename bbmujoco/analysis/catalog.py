@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import functools
 import math
+import shutil
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
+from bbmujoco.analysis.metrics import FAILURE_ANGLE, TRACKING_WEIGHT_R, TRACKING_WEIGHT_U
 from bbmujoco.analysis.model_map import ModelTables
 from bbmujoco.errors import UserError
 from bbmujoco.machine import analytic
@@ -34,6 +36,7 @@ from controllers import Controller, MultiRateEstimator, OnEstimate
 if TYPE_CHECKING:
     from controllers.hauser import HauserLinearization
     from controllers.mpc import LinearMpc
+    from controllers.nmpc import NonlinearMpc
     from controllers.schedule import GainSchedule, ScheduledLqr
     from controllers.tvlqr import TimeVaryingLqr
 
@@ -41,7 +44,7 @@ if TYPE_CHECKING:
 # spline imports cost a command that builds none of them (a trim, a replay) a second.
 
 #: The built-in controllers: the report's LQR (and its LQG form) and the tracking ones.
-BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc", "hauser")
+BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc", "hauser", "nmpc")
 #: What a controller may feed on: the true state, or the rig's Kalman estimate.
 ESTIMATORS = ("true", "kalman")
 #: The linearization point of the report's design and of the rig's Kalman filter, a
@@ -111,6 +114,8 @@ def build(
         inner = scheduled(plant, tables, s)
     elif name == "hauser":
         inner = hauser(plant, s)
+    elif name == "nmpc":
+        inner = nmpc(plant, s)
     else:
         inner = mpc(plant, s)
     if estimator == "true":
@@ -165,17 +170,24 @@ class TrackingDesign:
     integral_band : float
         Ball error below which ``scheduled`` integrates, a fraction of the beam.
     mpc_period : float
-        The MPC's own period, s (a multiple of the 10 ms control period).
+        The MPC's and the NMPC's own period, s (a multiple of the 10 ms control period).
     mpc_horizon : int
-        Its prediction horizon, MPC periods.
+        Their prediction horizon, MPC periods.
     theta_max : float
         The MPC's hard bound on the gear angle, rad (a margin below top dead centre, where
         the linear model's ball acceleration is still within 20 % of the machine's, and
         inside the course score's 60 degrees); at most :attr:`stop_share` of the stops.
+    nmpc_theta_margin : float
+        The NMPC's bound on the gear angle lies this far inside the score's failure angle
+        (60 degrees), rad, and at most :attr:`stop_share` of the stops: its model holds
+        up to the failure angle, so the margin is for what it does not see between its
+        instants (the gear passed a 1.0 rad bound by 0.05 rad on the Kalman estimate with
+        1 % motor noise, and reached the failure angle).
     stop_share : float
         Share of the machine's stops (``servo_range``) the gear-angle grid and bound keep.
     disturbance_gain : float
-        Share of each period's prediction error the MPC's input-disturbance estimate takes.
+        Share of each period's prediction error the MPC's and the NMPC's input-disturbance
+        estimates take.
     """
 
     r_grid: tuple[float, ...] = tuple(np.round(np.linspace(0.1, 0.9, 9), 12))
@@ -193,6 +205,7 @@ class TrackingDesign:
     mpc_period: float = 0.05
     mpc_horizon: int = 80
     theta_max: float = 1.0
+    nmpc_theta_margin: float = 0.08
     disturbance_gain: float = 0.5
     stop_share: float = 0.9
 
@@ -209,6 +222,10 @@ class TrackingDesign:
     def theta_max_of(self, p: BallBeamParams) -> float:
         """:attr:`theta_max` on machine ``p``, rad: inside its stops."""
         return min(self.theta_max, self.stop_share * p.servo_range)
+
+    def nmpc_theta_max_of(self, p: BallBeamParams) -> float:
+        """The NMPC's gear-angle bound on machine ``p``, rad (:attr:`nmpc_theta_margin`)."""
+        return min(FAILURE_ANGLE - self.nmpc_theta_margin, self.stop_share * p.servo_range)
 
     def acceleration_of(self, p: BallBeamParams) -> float:
         """The ball acceleration the machine reaches inside its stops, m/s^2.
@@ -329,6 +346,34 @@ def _gear(p: BallBeamParams, theta: float, theta_dot: float, r: float) -> tuple[
     return a, analytic.rates(p, x, 1.0, "exact", kin.SCALAR)[1] - a
 
 
+def nmpc(plant: PlantModel, s: TrackingDesign) -> NonlinearMpc:
+    """Nonlinear MPC on the oracle's model of ``plant``'s machine, its cost the score's.
+
+    The model is :func:`bbmujoco.machine.symbolic.dynamics` of the machine (the plant is
+    not linearized: the NMPC's model is the machine's own), its prediction compiled to C
+    when a C compiler is on the PATH (once per machine in a process). The cost weighs the
+    ball error and the voltage as the score does (``TRACKING_WEIGHT_R``,
+    ``TRACKING_WEIGHT_U``), about the steady state.
+    """
+    from bbmujoco.machine.symbolic import dynamics
+    from controllers.nmpc import NonlinearMpc
+
+    p = plant.params
+    return NonlinearMpc(
+        dynamics(p),
+        dt=CONTROL_PERIOD,
+        q=(0.0, 0.0, TRACKING_WEIGHT_R, 0.0),
+        rho=TRACKING_WEIGHT_U,
+        period=s.mpc_period,
+        horizon=s.mpc_horizon,
+        u_max=p.rated_voltage,
+        theta_max=s.nmpc_theta_max_of(p),
+        r_lin=mid_beam(p),
+        disturbance_gain=s.disturbance_gain,
+        compile=shutil.which("cc") is not None,
+    )
+
+
 #: The move ``design`` shows a ``tvlqr`` plan and a ``scheduled`` setpoint for, fractions
 #: of the beam.
 SHOWN_MOVE = (0.2, 0.8)
@@ -339,7 +384,8 @@ def describe(name: str, plant: PlantModel) -> dict:
 
     ``tvlqr``: its trims, regulation gains and the plan of :data:`SHOWN_MOVE` (duration,
     peaks, the gains at its start, middle and end). ``scheduled``: its trims and gains
-    over the grid. ``mpc``: its rate, horizon, constraints and the LQR law it is built on.
+    over the grid. ``mpc``, ``nmpc``: the rate, horizon, constraints and the LQR law the
+    cost comes from (the NMPC's at mid-beam, its terminal cost's).
     """
     s, p = TRACKING, plant.params
     tables = s.tables(plant)
@@ -365,14 +411,14 @@ def describe(name: str, plant: PlantModel) -> dict:
         }
     if name == "scheduled":
         return {"schedule": _schedule_doc(scheduled(plant, tables, s).schedule)}
-    if name == "mpc":
-        controller = mpc(plant, s)
+    if name in ("mpc", "nmpc"):
+        controller = mpc(plant, s) if name == "mpc" else nmpc(plant, s)
         return {
             "period": controller.period,
             "horizon": controller.horizon,
             "horizon_seconds": controller.period * controller.horizon,
             "u_max": p.rated_voltage,
-            "theta_max": s.theta_max_of(p),
+            "theta_max": s.theta_max_of(p) if name == "mpc" else s.nmpc_theta_max_of(p),
             "K": controller.lqr.K.tolist(),
         }
     if name == "hauser":
@@ -393,7 +439,7 @@ def describe(name: str, plant: PlantModel) -> dict:
                 "time_optimal_bound": p.rest_to_rest_time(r_to - r_from),
             },
         }
-    raise UserError(f"describe takes tvlqr, scheduled, mpc or hauser, got {name!r}")
+    raise UserError(f"describe takes tvlqr, scheduled, mpc, hauser or nmpc, got {name!r}")
 
 
 def _schedule_doc(schedule: GainSchedule) -> dict:
