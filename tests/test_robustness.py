@@ -3,11 +3,10 @@ parameter study (deterministic at any process count, Ctrl-C keeps the draws) and
 
 import dataclasses
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from cli_runner import run_in_process
 from interrupt import interrupted_montecarlo
 
 from bbmujoco.analysis import measured_margins as measured
@@ -224,11 +223,7 @@ def test_ctrl_c_keeps_the_draws_finished_so_far(tmp_path, params):
 )
 def test_the_command_line_refuses_bad_ranges_in_one_line(tmp_path, flag, message):
     out = tmp_path / "mc.npz"
-    res = subprocess.run(
-        [sys.executable, "-m", "bbmujoco", "montecarlo", "--range", flag, "--out", str(out)],
-        capture_output=True,
-        text=True,
-    )
+    res = run_in_process("montecarlo", "--range", flag, "--out", out)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in res.stderr
@@ -269,9 +264,10 @@ def test_a_hold_too_short_to_compare_two_windows_is_refused(mujoco_design):
 def test_a_relative_beam_inertia_range_is_about_the_centre_of_mass(tmp_path):
     """The default's own range on the command line is accepted, not an impossible beam."""
     out = tmp_path / "mc.npz"
-    cmd = [sys.executable, "-m", "bbmujoco", "montecarlo", "--draws", "1", "--jobs", "1"]
-    cmd += ["--controllers", "lqr", "--range", "beam_inertia=0.7:1.3", "--out", str(out)]
-    res = subprocess.run(cmd, capture_output=True, text=True)
+    res = run_in_process(
+        "montecarlo", "--draws", "1", "--jobs", "1", "--controllers", "lqr",
+        "--range", "beam_inertia=0.7:1.3", "--out", out,
+    )
     assert res.returncode == 0, res.stderr
     with np.load(out) as z:
         import json
