@@ -45,15 +45,50 @@ def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, f
     return best
 
 
-def _bare(plant: MujocoPlant, nstep: int) -> Callable[[], int]:
-    """Bare stepping in C of ``plant`` from its trim at r = 0.5 m."""
-    op = trim(plant, 0.5)
+def _bare(plant: MujocoPlant, nstep: int, r: float = 0.5) -> Callable[[], int]:
+    """Bare stepping in C of ``plant`` from its trim at ``r`` m."""
+    op = trim(plant, r)
     m, d = plant.model, plant.data
 
     def work() -> int:
         plant.reset(op.x0, op.u0)
         mujoco.mj_step(m, d, nstep=nstep)
         return nstep
+
+    return work
+
+
+def bare_rate(p: BallBeamParams, nstep: int = 2000, rounds: int = 3) -> float:
+    """Bare ``mj_step`` on one core, steps/s: machine ``p``, native motor, from mid-beam."""
+    plant = MujocoPlant(p, motor="native")
+    work = _bare(plant, nstep, 0.5 * p.beam_length)
+    return _best_rates({"bare": work}, rounds)["bare"]
+
+
+def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[], int] | None:
+    """One ARS iteration's episodes, batched: the shipped policy, perturbed as in training.
+
+    Timed whole, the episodes' set-up (a drawn machine compiled for each) included. None
+    without the ``gym`` extra or a shipped policy for ``p``'s rig.
+    """
+    try:
+        from bbmujoco.learning.ars import ArsSettings, run_episodes
+        from bbmujoco.learning.policy import rig_of, shipped
+    except ImportError:
+        return None
+    rig = rig_of(p)
+    if rig is None:
+        return None
+    policy, s = shipped(rig), ArsSettings()
+    deltas = np.random.default_rng(1).standard_normal((s.directions, policy.gains.size))
+    gains = np.concatenate([policy.gains + s.noise * deltas, policy.gains - s.noise * deltas])
+    seeds = list(range(s.directions)) * 2
+    periods = s.periods // 4 if quick else s.periods
+    scale = policy.scale()
+
+    def work() -> int:
+        episodes = run_episodes(rig, seeds, gains, policy.mean, scale, periods)
+        return int(episodes.periods.sum()) * steps_per(policy.period, timestep)
 
     return work
 
@@ -117,6 +152,11 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         return round(ode_seconds / ode.timestep)
 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
+    ars_rollout = _ars_rollout(p, plant.timestep, quick)
+    if ars_rollout is not None:  # ARS's batched episodes against bare stepping on one core
+        rates.update(_best_rates({"ars_rollout_steps_per_s": ars_rollout}, rounds=2))
+        ars_rate = rates["ars_rollout_steps_per_s"]
+        rates["ars_rollout_over_mj_step"] = ars_rate / rates["mj_step_per_s"]
     rates.update(_render_fps(p, 30 if quick else 120))
     rates.update(_mpc_solve_ms(p, "step-0.5-0.3" if quick else "step-0.2-0.8"))
     # one control period's physics at the bare rate, and an MPC solve on top of it

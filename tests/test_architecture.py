@@ -27,9 +27,11 @@ LAYERS = {
     "bbmujoco.envs": 4,
     "bbmujoco.live": 4,  # the live server: the loop, a renderer and a page
     "bbmujoco.examples": 5,  # examples/, installed as bbmujoco.examples: users of it all
-    "bbmujoco.bench": 5,
-    "bbmujoco.cli": 6,
-    "bbmujoco.__main__": 7,
+    "bbmujoco.learning": 5,  # training on the Gymnasium env (ARS): a user of envs and analysis
+    "bbmujoco.learning.policy": 2,  # the learned policy itself, which the catalog builds
+    "bbmujoco.bench": 6,  # times the ARS rollout too
+    "bbmujoco.cli": 7,
+    "bbmujoco.__main__": 8,
 }
 
 

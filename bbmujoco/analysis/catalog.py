@@ -36,8 +36,9 @@ if TYPE_CHECKING:
 # The tracking controllers' modules are imported where they are built: their solver and
 # spline imports cost a command that builds none of them (a trim, a replay) a second.
 
-#: The built-in controllers: the report's LQR (and its LQG form) and the tracking ones.
-BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc")
+#: The built-in controllers: the report's LQR (and its LQG form), the tracking ones and the
+#: policy learned by random search (``ars``, docs/ars.md).
+BUILT_IN = ("lqr", "lqg", "tvlqr", "scheduled", "mpc", "ars")
 #: What a controller may feed on: the true state, or the rig's Kalman estimate.
 ESTIMATORS = ("true", "kalman")
 #: The linearization point of the report's design and of the rig's Kalman filter, a
@@ -80,7 +81,8 @@ def build(
     plant : PlantModel
         The model the design linearizes (it is not run here).
     estimator : str, optional
-        ``"true"`` or ``"kalman"`` (default: :func:`default_estimator`).
+        ``"true"`` or ``"kalman"`` (default: :func:`default_estimator`); ``ars`` reads
+        the sensors whatever it is.
     r_lin : float, optional
         Ball position of the report's design and of the Kalman filter's linearization, m
         (default :func:`mid_beam`).
@@ -95,6 +97,10 @@ def build(
         For an unknown name or estimator.
     """
     estimator = check(name, estimator)
+    if name == "ars":  # the shipped policy of the machine's rig; it reads the sensors itself
+        from bbmujoco.learning.policy import LearnedPolicy, for_machine
+
+        return LearnedPolicy(for_machine(plant.params))
     r_lin = mid_beam(plant.params) if r_lin is None else r_lin
     if name in ("lqr", "lqg"):
         d = design(plant, r_lin, FINAL_Q, FINAL_RHO)

@@ -25,6 +25,7 @@ from bbmujoco.cli import (
     robustness,
     score,
     simulate,
+    train,
     validate,
 )
 from bbmujoco.cli.arguments import Parser
@@ -48,6 +49,7 @@ def build_parser() -> argparse.ArgumentParser:
     excite.add_parser(sub)
     validate.add_parser(sub)
     identify.add_parser(sub)
+    train.add_parser(sub)
     return parser
 
 

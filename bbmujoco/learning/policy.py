@@ -30,9 +30,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bbmujoco.errors import UserError
+from bbmujoco.machine.params import BallBeamParams, load_params, rig_names
 from controllers import Controller, Observation
 
-__all__ = ["FEATURES", "Features", "LearnedPolicy", "LinearPolicy", "policy_file"]
+__all__ = ["FEATURES", "Features", "LearnedPolicy", "LinearPolicy", "for_machine", "policy_file"]
 
 #: The raw features' names, in order.
 FEATURES = (
@@ -234,3 +235,37 @@ def shipped(rig: str) -> LinearPolicy:
         raise UserError(f"no ARS policy is shipped for the {rig} rig (bbmujoco train --algo ars)")
     with resources.as_file(path) as p:
         return LinearPolicy.load(p)
+
+
+def rig_of(p: BallBeamParams) -> str | None:
+    """The preset ``p`` is a machine of: same beam, ball sensor and rated voltage (or None).
+
+    A drawn machine of a preset (other masses, motor constants, flaws) counts as the
+    preset's: its policy was trained on such draws.
+    """
+    for rig in rig_names():
+        q = load_params(None, rig=rig)
+        if (q.beam_length, q.ball_sensor, q.rated_voltage) == (
+            p.beam_length,
+            p.ball_sensor,
+            p.rated_voltage,
+        ):
+            return rig
+    return None
+
+
+def for_machine(p: BallBeamParams) -> LinearPolicy:
+    """The shipped policy for machine ``p`` (its preset's, :func:`rig_of`).
+
+    Raises
+    ------
+    UserError
+        If ``p`` is no preset's machine or none was trained for its preset.
+    """
+    rig = rig_of(p)
+    if rig is None:
+        raise UserError(
+            "ars runs only on a preset's machine (its beam, ball sensor and rated voltage): "
+            "train a policy for this one with bbmujoco train --algo ars"
+        )
+    return shipped(rig)

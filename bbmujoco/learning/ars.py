@@ -1,0 +1,246 @@
+"""Augmented Random Search, the paper's V2-t (Mania, Guy and Recht, NeurIPS 2018).
+
+A linear policy on normalized features (:mod:`~bbmujoco.learning.policy`). Each iteration
+draws ``directions`` perturbations delta_k of the gains and runs the policies
+gains +- nu delta_k, the pair on the same episode (the same seed: machine, start, reference,
+noise); the ``top`` directions by max(r+, r-) step the gains by
+alpha / (top sigma_R) sum (r+ - r-) delta_k, sigma_R the standard deviation of their 2 top
+rewards. The features' running mean and standard deviation (V2) are updated with every
+instant the iteration's episodes saw. A reward is minus the episode's J
+(:class:`~bbmujoco.learning.rollout.Episodes`), so learning targets what the benchmark
+scores.
+
+Everything comes from one generator seeded with the seed, and the episodes' results do not
+depend on how they are split over workers, so a seed gives the same policy bit for bit.
+After every iteration the iterate's digest (SHA-256 of its gains, mean and standard
+deviation) is recorded: a retraining is checked against them.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bbmujoco.learning.policy import FEATURES, MIN_STD, LinearPolicy
+from bbmujoco.learning.rollout import Episodes, make_env, physics_steps, rollout
+from bbmujoco.workers import in_order
+
+
+@dataclass(frozen=True)
+class ArsSettings:
+    """The training's settings (docs/ars.md#settings).
+
+    Attributes
+    ----------
+    iterations : int
+        Updates of the gains.
+    directions : int
+        Perturbation directions per iteration (2 episodes each).
+    top : int
+        Directions kept for the update (b).
+    step : float
+        Step size alpha.
+    noise : float
+        Perturbation size nu, in gains (fractions of the rated voltage per normalized unit).
+    periods : int
+        Control periods per episode.
+    eval_every : int
+        Iterations between two points of the learning curve (0: none).
+    """
+
+    iterations: int = 100
+    directions: int = 8
+    top: int = 4
+    step: float = 0.02
+    noise: float = 0.03
+    periods: int = 400
+    eval_every: int = 20
+
+
+@dataclass
+class Training:
+    """A training's result: the policy and its record.
+
+    Attributes
+    ----------
+    policy : LinearPolicy
+        The last iterate.
+    digests : list of str
+        The digest of the iterate after each iteration.
+    curve : list of (iteration, env steps, J, J_quiet)
+        The learning curve: physics steps so far, the suite's mean J over every case and
+        over those without noise.
+    episode_J : list of float
+        Each iteration's mean J over its episodes.
+    env_steps : int
+        Physics steps of all the episodes.
+    wall_time : float
+        The training's wall time, s (the curve's evaluations excluded).
+    """
+
+    policy: LinearPolicy
+    digests: list[str] = field(default_factory=list)
+    curve: list[tuple[int, int, float, float]] = field(default_factory=list)
+    episode_J: list[float] = field(default_factory=list)
+    env_steps: int = 0
+    wall_time: float = 0.0
+
+
+def digest(gains: NDArray[np.float64], mean: NDArray[np.float64], std: NDArray[np.float64]) -> str:
+    """SHA-256 of an iterate's arrays (float64 bytes, in order)."""
+    h = hashlib.sha256()
+    for a in (gains, mean, std):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+class RunningStats:
+    """The features' running mean and standard deviation, from sums over instants."""
+
+    def __init__(self, size: int) -> None:
+        self.count = 0
+        self.sums = np.zeros(size)
+        self.squares = np.zeros(size)
+
+    def add(self, episodes: Episodes) -> None:
+        """Add every instant of ``episodes`` (summed in episode order)."""
+        self.count += int(episodes.periods.sum())
+        self.sums = self.sums + episodes.sums.sum(axis=0)
+        self.squares = self.squares + episodes.squares.sum(axis=0)
+
+    def mean_std(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(mean, std); (0, 1) before any instant."""
+        if self.count == 0:
+            return np.zeros_like(self.sums), np.ones_like(self.sums)
+        mean = self.sums / self.count
+        std = np.sqrt(np.maximum(self.squares / self.count - mean * mean, 0.0))
+        return mean, std
+
+
+def _episodes(rig: str, seeds: list[int], gains, mean, std, periods: int, nthread: int) -> Episodes:
+    """One worker's share of an iteration's episodes (a module-level task)."""
+    return rollout(make_env(rig), seeds, gains, mean, std, periods, nthread)
+
+
+def run_episodes(
+    rig: str,
+    seeds: list[int],
+    gains: NDArray[np.float64],
+    mean: NDArray[np.float64],
+    std: NDArray[np.float64],
+    periods: int,
+    jobs: int = 1,
+    scheduler: str | None = None,
+) -> Episodes:
+    """The episodes in ``jobs`` batched shares (workers, or Dask's), joined in order.
+
+    With one job and no scheduler everything runs here, the batch on every core.
+    """
+    shares = 1 if jobs == 1 and scheduler is None else max(jobs, 1)
+    bounds = np.linspace(0, len(seeds), shares + 1).round().astype(int)
+    nthread = 0 if shares == 1 else 1
+    tasks = [
+        (rig, seeds[a:b], gains[a:b], mean, std, periods, nthread)
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+        if b > a
+    ]
+    parts = list(in_order(_episodes, tasks, jobs, "the ARS rollouts", scheduler))
+    joined = {f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Episodes)}
+    return Episodes(**joined)
+
+
+def train(
+    rig: str,
+    seed: int,
+    settings: ArsSettings = ArsSettings(),
+    *,
+    jobs: int = 1,
+    scheduler: str | None = None,
+    evaluate: Callable[[LinearPolicy], tuple[float, float]] | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Training:
+    """Train a policy for ``rig`` from ``seed``; ``evaluate`` gives the curve's J.
+
+    ``jobs``/``scheduler``: where the episodes run (:func:`run_episodes`); the result does
+    not depend on them.
+    """
+    s = settings
+    env = make_env(rig)
+    rng = np.random.default_rng(seed)
+    n = len(FEATURES)
+    gains = np.zeros(n)
+    stats = RunningStats(n)
+    result = Training(policy=_policy(env, gains, *stats.mean_std(), s))
+    spent = 0.0
+    for it in range(s.iterations + 1):
+        mean, std = stats.mean_std()
+        scale = np.where(std < MIN_STD, 1.0, std)
+        if evaluate is not None and s.eval_every and (it % s.eval_every == 0 or it == s.iterations):
+            J, J_quiet = evaluate(_policy(env, gains, mean, std, s))
+            result.curve.append((it, result.env_steps, J, J_quiet))
+        if it == s.iterations:
+            break
+        start = time.perf_counter()
+        deltas = rng.standard_normal((s.directions, n))
+        seeds = rng.integers(2**31, size=s.directions).tolist()
+        trial = np.concatenate([gains + s.noise * deltas, gains - s.noise * deltas])
+        episodes = run_episodes(rig, seeds + seeds, trial, mean, scale, s.periods, jobs, scheduler)
+        rewards = -episodes.J
+        plus, minus = rewards[: s.directions], rewards[s.directions :]
+        best = np.argsort(-np.maximum(plus, minus), kind="stable")[: s.top]
+        sigma = float(np.concatenate([plus[best], minus[best]]).std())
+        if sigma > 0.0 and math.isfinite(sigma):
+            step = (plus[best] - minus[best]) @ deltas[best]
+            gains = gains + s.step / (s.top * sigma) * step
+        stats.add(episodes)
+        result.episode_J.append(float(episodes.J.mean()))
+        result.env_steps += physics_steps(episodes, env)
+        result.digests.append(digest(gains, *stats.mean_std()))
+        spent += time.perf_counter() - start
+        if progress is not None:
+            progress((it + 1) / s.iterations)
+    result.policy = _policy(env, gains, *stats.mean_std(), s)
+    result.wall_time = spent
+    return result
+
+
+def save(training: Training, rig: str, seed: int, path) -> None:
+    """Write the trained policy and its record to ``path`` (.npz, :meth:`LinearPolicy.load`)."""
+    training.policy.save(
+        path,
+        {
+            "digests": np.array(training.digests),
+            "curve": np.array(training.curve, dtype=float).reshape(-1, 4),
+            "episode_J": np.array(training.episode_J),
+            "settings": np.array(json.dumps(training.policy.meta["settings"])),
+            "rig": np.array(rig),
+            "seed": np.array(seed),
+            "env_steps": np.array(training.env_steps),
+            "wall_time": np.array(training.wall_time),
+        },
+    )
+
+
+def settings_of(policy: LinearPolicy) -> ArsSettings:
+    """The settings a loaded policy was trained with."""
+    return ArsSettings(**json.loads(str(policy.meta["settings"])))
+
+
+def _policy(env, gains, mean, std, s: ArsSettings) -> LinearPolicy:
+    return LinearPolicy(
+        gains=gains,
+        mean=mean,
+        std=std,
+        period=env.period,
+        ball_period=env.options.sensors.ultrasonic_period,
+        rated_voltage=env.voltage_scale,
+        meta={"settings": asdict(s)},
+    )
+
