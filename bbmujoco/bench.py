@@ -87,7 +87,7 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[]
     scale = policy.scale()
 
     def work() -> int:
-        episodes = run_episodes(rig, seeds, gains, policy.mean, scale, periods)
+        episodes = run_episodes(rig, seeds, gains, scale, periods)
         return int(episodes.periods.sum()) * steps_per(policy.period, timestep)
 
     return work

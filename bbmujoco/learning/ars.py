@@ -1,19 +1,20 @@
 """Augmented Random Search, the paper's V2-t (Mania, Guy and Recht, NeurIPS 2018).
 
 A linear policy on normalized features (:mod:`~bbmujoco.learning.policy`). Each iteration
-draws ``directions`` perturbations delta_k of the gains and runs the policies
-gains +- nu delta_k, the pair on the same episode (the same seed: machine, start, reference,
-noise); the ``top`` directions by max(r+, r-) step the gains by
-alpha / (top sigma_R) sum (r+ - r-) delta_k, sigma_R the standard deviation of their 2 top
-rewards. The features' running mean and standard deviation (V2) are updated with every
-instant the iteration's episodes saw. A reward is minus the episode's J
-(:class:`~bbmujoco.learning.rollout.Episodes`), so learning targets what the benchmark
-scores.
+draws ``directions`` perturbations delta_k of the gains and ``episodes`` episode seeds (each
+a machine, a start, a reference, noise), and runs every policy gains +- nu delta_k on every
+one of those episodes; a policy's reward is its mean over them. The ``top`` directions by
+max(r+, r-) step the gains by alpha / (top sigma_R) sum (r+ - r-) delta_k, sigma_R the
+standard deviation of their 2 top rewards. The features' running standard deviation (V2's
+normalization, without its mean: docs/ars.md) is updated with every instant the
+iteration's episodes saw. A reward is
+minus the episode's J (:class:`~bbmujoco.learning.rollout.Episodes`), so learning targets
+what the benchmark scores.
 
 Everything comes from one generator seeded with the seed, and the episodes' results do not
 depend on how they are split over workers, so a seed gives the same policy bit for bit.
-After every iteration the iterate's digest (SHA-256 of its gains, mean and standard
-deviation) is recorded: a retraining is checked against them.
+After every iteration the iterate's digest (SHA-256 of its gains and standard deviations) is
+recorded: a retraining is checked against them.
 """
 
 from __future__ import annotations
@@ -42,7 +43,10 @@ class ArsSettings:
     iterations : int
         Updates of the gains.
     directions : int
-        Perturbation directions per iteration (2 episodes each).
+        Perturbation directions per iteration.
+    episodes : int
+        Episodes per iteration on which every perturbed policy runs (common random numbers:
+        the directions are told apart by what they do, not by the luck of their episode).
     top : int
         Directions kept for the update (b).
     step : float
@@ -55,13 +59,14 @@ class ArsSettings:
         Iterations between two points of the learning curve (0: none).
     """
 
-    iterations: int = 100
+    iterations: int = 40
     directions: int = 8
+    episodes: int = 3
     top: int = 4
-    step: float = 0.02
-    noise: float = 0.03
-    periods: int = 400
-    eval_every: int = 20
+    step: float = 0.1
+    noise: float = 0.05
+    periods: int = 800
+    eval_every: int = 10
 
 
 @dataclass
@@ -93,16 +98,16 @@ class Training:
     wall_time: float = 0.0
 
 
-def digest(gains: NDArray[np.float64], mean: NDArray[np.float64], std: NDArray[np.float64]) -> str:
+def digest(gains: NDArray[np.float64], std: NDArray[np.float64]) -> str:
     """SHA-256 of an iterate's arrays (float64 bytes, in order)."""
     h = hashlib.sha256()
-    for a in (gains, mean, std):
+    for a in (gains, std):
         h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
     return h.hexdigest()
 
 
 class RunningStats:
-    """The features' running mean and standard deviation, from sums over instants."""
+    """The features' running standard deviation, from sums over instants."""
 
     def __init__(self, size: int) -> None:
         self.count = 0
@@ -115,26 +120,24 @@ class RunningStats:
         self.sums = self.sums + episodes.sums.sum(axis=0)
         self.squares = self.squares + episodes.squares.sum(axis=0)
 
-    def mean_std(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(mean, std); (0, 1) before any instant."""
+    def std(self) -> NDArray[np.float64]:
+        """The standard deviations; 1 before any instant."""
         if self.count == 0:
-            return np.zeros_like(self.sums), np.ones_like(self.sums)
+            return np.ones_like(self.sums)
         mean = self.sums / self.count
-        std = np.sqrt(np.maximum(self.squares / self.count - mean * mean, 0.0))
-        return mean, std
+        return np.sqrt(np.maximum(self.squares / self.count - mean * mean, 0.0))
 
 
-def _episodes(rig: str, seeds: list[int], gains, mean, std, periods: int, nthread: int) -> Episodes:
+def _episodes(rig: str, seeds: list[int], gains, scale, periods: int, nthread: int) -> Episodes:
     """One worker's share of an iteration's episodes (a module-level task)."""
-    return rollout(make_env(rig), seeds, gains, mean, std, periods, nthread)
+    return rollout(make_env(rig), seeds, gains, scale, periods, nthread)
 
 
 def run_episodes(
     rig: str,
     seeds: list[int],
     gains: NDArray[np.float64],
-    mean: NDArray[np.float64],
-    std: NDArray[np.float64],
+    scale: NDArray[np.float64],
     periods: int,
     jobs: int = 1,
     scheduler: str | None = None,
@@ -147,7 +150,7 @@ def run_episodes(
     bounds = np.linspace(0, len(seeds), shares + 1).round().astype(int)
     nthread = 0 if shares == 1 else 1
     tasks = [
-        (rig, seeds[a:b], gains[a:b], mean, std, periods, nthread)
+        (rig, seeds[a:b], gains[a:b], scale, periods, nthread)
         for a, b in zip(bounds[:-1], bounds[1:], strict=True)
         if b > a
     ]
@@ -177,22 +180,25 @@ def train(
     n = len(FEATURES)
     gains = np.zeros(n)
     stats = RunningStats(n)
-    result = Training(policy=_policy(env, gains, *stats.mean_std(), s))
+    result = Training(policy=_policy(env, gains, stats.std(), s))
     spent = 0.0
     for it in range(s.iterations + 1):
-        mean, std = stats.mean_std()
+        std = stats.std()
         scale = np.where(std < MIN_STD, 1.0, std)
         if evaluate is not None and s.eval_every and (it % s.eval_every == 0 or it == s.iterations):
-            J, J_quiet = evaluate(_policy(env, gains, mean, std, s))
+            J, J_quiet = evaluate(_policy(env, gains, std, s))
             result.curve.append((it, result.env_steps, J, J_quiet))
         if it == s.iterations:
             break
         start = time.perf_counter()
         deltas = rng.standard_normal((s.directions, n))
-        seeds = rng.integers(2**31, size=s.directions).tolist()
+        seeds = rng.integers(2**31, size=s.episodes).tolist()
         trial = np.concatenate([gains + s.noise * deltas, gains - s.noise * deltas])
-        episodes = run_episodes(rig, seeds + seeds, trial, mean, scale, s.periods, jobs, scheduler)
-        rewards = -episodes.J
+        episodes = run_episodes(
+            rig, seeds * len(trial), np.repeat(trial, s.episodes, axis=0), scale, s.periods,
+            jobs, scheduler,
+        )
+        rewards = -episodes.J.reshape(len(trial), s.episodes).mean(axis=1)
         plus, minus = rewards[: s.directions], rewards[s.directions :]
         best = np.argsort(-np.maximum(plus, minus), kind="stable")[: s.top]
         sigma = float(np.concatenate([plus[best], minus[best]]).std())
@@ -202,11 +208,11 @@ def train(
         stats.add(episodes)
         result.episode_J.append(float(episodes.J.mean()))
         result.env_steps += physics_steps(episodes, env)
-        result.digests.append(digest(gains, *stats.mean_std()))
+        result.digests.append(digest(gains, stats.std()))
         spent += time.perf_counter() - start
         if progress is not None:
             progress((it + 1) / s.iterations)
-    result.policy = _policy(env, gains, *stats.mean_std(), s)
+    result.policy = _policy(env, gains, stats.std(), s)
     result.wall_time = spent
     return result
 
@@ -233,13 +239,13 @@ def settings_of(policy: LinearPolicy) -> ArsSettings:
     return ArsSettings(**json.loads(str(policy.meta["settings"])))
 
 
-def _policy(env, gains, mean, std, s: ArsSettings) -> LinearPolicy:
+def _policy(env, gains, std, s: ArsSettings) -> LinearPolicy:
     return LinearPolicy(
         gains=gains,
-        mean=mean,
         std=std,
         period=env.period,
         ball_period=env.options.sensors.ultrasonic_period,
+        centre=0.5 * env.options.params.beam_length,
         rated_voltage=env.voltage_scale,
         meta={"settings": asdict(s)},
     )

@@ -1,17 +1,17 @@
 """The learned linear policy: features of the sensors' readings, the policy, its file.
 
 The policy sees what the rig's controller sees, the sensors, with a short history
-(docs/ars.md#observation): at control instant k the encoder reading theta_k and the last
-three ball readings m0, m1, m2 that arrived (newest first), the reference and the voltage
-applied over the period just ended. Its raw features are
+(docs/ars.md#observation): at control instant k the encoder readings theta_k, theta_k-1
+and the last two ball readings m0, m1 that arrived (newest first), and the reference. Its
+raw features are
 
-    [theta_k, (theta_k - theta_k-1)/T, (theta_k-1 - theta_k-2)/T,
-     m0 - r_ref, (m0 - m1)/T_b, (m1 - m2)/T_b, r_ref, u_prev]
+    [theta_k, (theta_k - theta_k-1)/T, m0 - r_ref, (m0 - m1)/T_b, r_ref - L/2, 1]
 
-(rad, rad/s, m, m/s, m, V), with T the control period and T_b the ball sensor's period.
-Before a ball reading has arrived the ball terms are zero; the first readings fill the
-history (a machine at rest). The voltage is the rated voltage times ``gains . (z - mean) /
-std``: the paper's V2 normalization, frozen with the policy.
+(rad, rad/s, m, m/s, m, and a constant for the trim voltage), with T the control period,
+T_b the ball sensor's period and L/2 mid-beam. Before a ball reading has arrived the ball
+terms are zero; the first readings fill the history (a machine at rest). The voltage is
+the rated voltage times ``gains . z / std``: V2's normalization by the running standard
+deviation, frozen with the policy, without its mean (docs/ars.md#normalization says why).
 
 :class:`Features` works on ``n`` copies at once, elementwise, so a batched rollout and the
 controller compute the same numbers bit for bit. This module is below the benchmark (the
@@ -36,16 +36,7 @@ from controllers import Controller, Observation
 __all__ = ["FEATURES", "Features", "LearnedPolicy", "LinearPolicy", "for_machine", "policy_file"]
 
 #: The raw features' names, in order.
-FEATURES = (
-    "theta",
-    "theta_rate",
-    "theta_rate_prev",
-    "ball_error",
-    "ball_rate",
-    "ball_rate_prev",
-    "r_ref",
-    "u_prev",
-)
+FEATURES = ("theta", "theta_rate", "ball_error", "ball_rate", "r_ref", "bias")
 #: A feature whose running standard deviation is below this is not scaled.
 MIN_STD = 1e-8
 
@@ -59,30 +50,30 @@ class Features:
         Copies (1 for a controller).
     period, ball_period : float
         The control period and the ball sensor's period, s.
+    centre : float
+        Mid-beam, m: the reference's feature is its offset from it.
     """
 
-    def __init__(self, n: int, period: float, ball_period: float) -> None:
+    def __init__(self, n: int, period: float, ball_period: float, centre: float) -> None:
         self.n = n
-        self.period, self.ball_period = period, ball_period
+        self.period, self.ball_period, self.centre = period, ball_period, centre
         self.reset()
 
     def reset(self) -> None:
         """Forget the history: the next instant is a run's first."""
-        self._theta = np.full((3, self.n), np.nan)  # newest first
-        self._ball = np.full((3, self.n), np.nan)
+        self._theta = np.full((2, self.n), np.nan)  # newest first
+        self._ball = np.full((2, self.n), np.nan)
 
     def __call__(
         self,
         theta: NDArray[np.float64],
         ball: NDArray[np.float64],
         r_ref: NDArray[np.float64],
-        u_prev: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        """The features (n, 8) of this instant.
+        """The features (n, 6) of this instant.
 
         ``theta`` are the encoder readings (rad), ``ball`` the ball readings that arrived
-        (m, NaN where none did), ``r_ref`` the references (m), ``u_prev`` the voltages
-        applied over the period just ended (V), each (n,).
+        (m, NaN where none did), ``r_ref`` the references (m), each (n,).
         """
         h = self._theta
         h[1:] = h[:-1].copy()
@@ -100,30 +91,24 @@ class Features:
             [
                 h[0],
                 (h[0] - h[1]) / T,
-                (h[1] - h[2]) / T,
                 np.where(seen, b[0] - r_ref, zero),
                 np.where(seen, (b[0] - b[1]) / Tb, zero),
-                np.where(seen, (b[1] - b[2]) / Tb, zero),
-                r_ref,
-                u_prev,
+                r_ref - self.centre,
+                np.ones(self.n),
             ],
             axis=1,
         )
 
 
 def voltages(
-    gains: NDArray[np.float64],
-    z: NDArray[np.float64],
-    mean: NDArray[np.float64],
-    std: NDArray[np.float64],
-    rated: float,
+    gains: NDArray[np.float64], z: NDArray[np.float64], scale: NDArray[np.float64], rated: float
 ) -> NDArray[np.float64]:
-    """``rated * gains . (z - mean) / std`` per copy: gains (n, 8) or (8,), z (n, 8); V.
+    """``rated * gains . z / scale`` per copy: gains (n, 6) or (6,), z (n, 6); V.
 
     The sum runs feature by feature, in order, so one copy gets the same bits alone as
     in a batch (a matrix product's summation order depends on its size).
     """
-    zn = (z - mean) / std
+    zn = z / scale
     g = np.broadcast_to(gains, zn.shape)
     total = g[:, 0] * zn[:, 0]
     for j in range(1, zn.shape[1]):
@@ -137,12 +122,14 @@ class LinearPolicy:
 
     Attributes
     ----------
-    gains : ndarray (8,)
+    gains : ndarray (6,)
         Per normalized feature, a fraction of the rated voltage.
-    mean, std : ndarray (8,)
-        The features' running mean and standard deviation (V2's normalization).
+    std : ndarray (6,)
+        The features' running standard deviation (V2's normalization).
     period, ball_period : float
         Control period and ball sensor period the features are for, s.
+    centre : float
+        Mid-beam of the machine it is for, m.
     rated_voltage : float
         Volts per unit of ``gains . z``.
     meta : dict
@@ -150,10 +137,10 @@ class LinearPolicy:
     """
 
     gains: NDArray[np.float64]
-    mean: NDArray[np.float64]
     std: NDArray[np.float64]
     period: float
     ball_period: float
+    centre: float
     rated_voltage: float
     meta: dict[str, Any]
 
@@ -166,9 +153,8 @@ class LinearPolicy:
         np.savez(
             path,
             gains=self.gains,
-            mean=self.mean,
             std=self.std,
-            periods=np.array([self.period, self.ball_period, self.rated_voltage]),
+            constants=np.array([self.period, self.ball_period, self.centre, self.rated_voltage]),
             **arrays,
         )
 
@@ -177,13 +163,13 @@ class LinearPolicy:
         """The policy in ``path`` (a .npz of :meth:`save`); its other arrays in ``meta``."""
         with np.load(path) as f:
             arrays = {k: f[k] for k in f.files}
-        period, ball_period, rated = arrays.pop("periods").tolist()
+        period, ball_period, centre, rated = arrays.pop("constants").tolist()
         return cls(
             gains=arrays.pop("gains"),
-            mean=arrays.pop("mean"),
             std=arrays.pop("std"),
             period=period,
             ball_period=ball_period,
+            centre=centre,
             rated_voltage=rated,
             meta=arrays,
         )
@@ -202,7 +188,7 @@ class LearnedPolicy(Controller):
 
     def __init__(self, policy: LinearPolicy) -> None:
         self.policy = policy
-        self._features = Features(1, policy.period, policy.ball_period)
+        self._features = Features(1, policy.period, policy.ball_period, policy.centre)
         self._scale = policy.scale()
 
     def reset(self, x0: ArrayLike) -> None:
@@ -212,14 +198,9 @@ class LearnedPolicy(Controller):
     def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
         """The policy's voltage for this instant, V (the loop saturates it)."""
         ball = math.nan if observation.r is None else observation.r
-        z = self._features(
-            np.array([observation.theta]),
-            np.array([ball]),
-            np.array([r_ref]),
-            np.array([u_applied_prev]),
-        )
+        z = self._features(np.array([observation.theta]), np.array([ball]), np.array([r_ref]))
         p = self.policy
-        return float(voltages(p.gains, z, p.mean, self._scale, p.rated_voltage)[0])
+        return float(voltages(p.gains, z, self._scale, p.rated_voltage)[0])
 
 
 def shipped(rig: str) -> LinearPolicy:

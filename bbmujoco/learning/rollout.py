@@ -52,7 +52,7 @@ class Episodes:
         the run failed by the rig's rule.
     periods : ndarray (n,)
         Control periods stepped before the episode ended.
-    sums, squares : ndarray (n, 8)
+    sums, squares : ndarray (n, 5)
         Sums of the raw features and of their squares over the instants seen.
     """
 
@@ -77,10 +77,10 @@ def rollout(
     env: BallBeamEnv,
     seeds: Sequence[int],
     gains: NDArray[np.float64],
-    mean: NDArray[np.float64],
-    std: NDArray[np.float64],
+    scale: NDArray[np.float64],
     periods: int,
     nthread: int = 0,
+    end_at_failure: bool = True,
 ) -> Episodes:
     """Run episode ``env.reset(seed=seeds[i])`` under policy ``gains[i]``, all in lock step.
 
@@ -90,14 +90,19 @@ def rollout(
         Sets each episode up (native motor); its own plant is not stepped.
     seeds : sequence of int
         One per episode.
-    gains : ndarray (n, 8)
+    gains : ndarray (n, 6)
         Each episode's policy gains (:func:`~bbmujoco.learning.policy.voltages`).
-    mean, std : ndarray (8,)
-        The normalization they share.
+    scale : ndarray (6,)
+        The features' scales they share (the standard deviations used).
     periods : int
         Control periods an episode lasts unless the ball leaves the beam first.
     nthread : int
         Threads of the batch (0: every core).
+    end_at_failure : bool
+        End an episode when its run fails by the rig's rule (the gear angle's limit, the
+        BB01's margins), not only when the ball leaves the beam as the environment does:
+        the rest is charged as failed, and the features' statistics never see a gear
+        spinning round. False: the environment's episodes exactly.
     """
     n = len(seeds)
     steppers, references, models = [], [], []
@@ -107,7 +112,7 @@ def rollout(
         references.append(env._reference)
         models.append(env.plant.model)
     first = steppers[0]
-    p, scale, period = env.options.params, env.voltage_scale, env.period
+    p, volts, period = env.options.params, env.voltage_scale, env.period
     batch = mujoco.batch.Batch(models[0], n, nthread)
     batch.set_models(models)
     qpos, qvel, ctrl = batch.bind("qpos"), batch.bind("qvel"), batch.bind("ctrl")
@@ -115,27 +120,25 @@ def rollout(
     for s in steppers:
         s._draw_noise(periods)
     noise = np.array([s.noise_samples[: first.schedule.samples_for(periods)] for s in steppers])
-    features = Features(n, period, first.sensors.ultrasonic_period)
+    features = Features(n, period, first.sensors.ultrasonic_period, 0.5 * p.beam_length)
     rule = failure_rule(env.options.rig, p)
     limit = first.limit
 
     theta = np.array([s.theta_reading for s in steppers])
     ball = np.array([np.nan if s.r_reading is None else s.r_reading for s in steppers])
     states = np.array([s.x0 for s in steppers])
-    u_prev = np.zeros(n)
     alive = np.ones(n, dtype=bool)
     cost_sum, env_return = np.zeros(n), np.zeros(n)
     steps = np.zeros(n, dtype=np.int64)
-    worst_theta = np.zeros(n)
     failed = np.zeros(n, dtype=bool)
     sums, squares = np.zeros((n, len(FEATURES))), np.zeros((n, len(FEATURES)))
     for k in range(periods):
         r_ref = np.array([c.at(k * period) for c in references])
-        z = features(theta, ball, r_ref, u_prev)
+        z = features(theta, ball, r_ref)
         live = alive[:, None]
         sums += np.where(live, z, 0.0)
         squares += np.where(live, z * z, 0.0)
-        u = np.minimum(np.maximum(voltages(gains, z, mean, std, scale), -limit), limit)
+        u = np.minimum(np.maximum(voltages(gains, z, scale, volts), -limit), limit)
         if k == 0:
             _start(batch, steppers, u, qpos, qvel, ctrl)
         cost = tracking_cost(states[:, 2], r_ref, u)
@@ -154,11 +157,10 @@ def rollout(
         steps += alive
         off = alive & ((states[:, 2] < 0.0) | (states[:, 2] > p.beam_length))
         env_return += np.where(alive, -cost, 0.0) - np.where(off, env.options.failure_penalty, 0.0)
-        worst_theta = np.maximum(worst_theta, np.where(alive, np.abs(states[:, 0]), 0.0))
         out = (states[:, 2] <= rule.r_low) | (states[:, 2] >= rule.r_high)
+        out |= np.abs(states[:, 0]) >= rule.angle
         failed |= off | (alive & out)
-        alive &= ~off
-        u_prev = np.where(alive, u, u_prev)
+        alive &= ~(off | (out & end_at_failure))
         for i in np.flatnonzero(alive).tolist():
             s = steppers[i]
             s.k = k + 1
@@ -167,8 +169,7 @@ def rollout(
         ball = np.array([np.nan if s.r_reading is None else s.r_reading for s in steppers])
         if not alive.any():
             break
-    failed |= worst_theta >= rule.angle
-    worst = worst_cost(p.beam_length, scale)
+    worst = worst_cost(p.beam_length, volts)
     J = (cost_sum + (periods - steps) * worst) / periods + np.where(failed, FAILURE_PENALTY, 0.0)
     return Episodes(env_return, J, steps, sums, squares)
 
