@@ -144,7 +144,10 @@ def _report(training, rig: str, out: Path) -> None:
     bare = bare_rate(load_params(None, rig=rig))
     rate = training.env_steps / training.wall_time
     print(f"policy: {out}")
-    print(f"iterations: {len(training.digests)}, last digest {training.digests[-1][:16]}")
+    print(
+        f"iterations: {len(training.digests)}, last digest {training.digests[-1][:16]}; "
+        f"shipped iterate: {training.policy.meta['iteration']}"
+    )
     print(
         f"environment steps: {training.env_steps} in {training.wall_time:.1f} s "
         f"({rate:.0f}/s; bare mj_step {bare:.0f}/s on one core, ratio {rate / bare:.2f})"

@@ -49,8 +49,8 @@ class ArsSettings:
         the directions are told apart by what they do, not by the luck of their episode).
     top : int
         Directions kept for the update (b).
-    step : float
-        Step size alpha.
+    step, final_step : float
+        Step size alpha at the first iteration and at the last (linear in between).
     noise : float
         Perturbation size nu, in gains (fractions of the rated voltage per normalized unit).
     periods : int
@@ -59,11 +59,12 @@ class ArsSettings:
         Iterations between two points of the learning curve (0: none).
     """
 
-    iterations: int = 40
+    iterations: int = 60
     directions: int = 8
     episodes: int = 3
     top: int = 4
     step: float = 0.1
+    final_step: float = 0.02
     noise: float = 0.05
     periods: int = 800
     eval_every: int = 10
@@ -76,7 +77,8 @@ class Training:
     Attributes
     ----------
     policy : LinearPolicy
-        The last iterate.
+        The shipped iterate: of those the learning curve scored, the one with the lowest
+        J on the suite (the last iterate without a curve); its ``meta["iteration"]``.
     digests : list of str
         The digest of the iterate after each iteration.
     curve : list of (iteration, env steps, J, J_quiet)
@@ -186,7 +188,11 @@ def train(
         std = stats.std()
         scale = np.where(std < MIN_STD, 1.0, std)
         if evaluate is not None and s.eval_every and (it % s.eval_every == 0 or it == s.iterations):
-            J, J_quiet = evaluate(_policy(env, gains, std, s))
+            candidate = _policy(env, gains, std, s)
+            J, J_quiet = evaluate(candidate)
+            if not result.curve or J < min(point[2] for point in result.curve):
+                result.policy = candidate
+                candidate.meta["iteration"] = it
             result.curve.append((it, result.env_steps, J, J_quiet))
         if it == s.iterations:
             break
@@ -204,7 +210,8 @@ def train(
         sigma = float(np.concatenate([plus[best], minus[best]]).std())
         if sigma > 0.0 and math.isfinite(sigma):
             step = (plus[best] - minus[best]) @ deltas[best]
-            gains = gains + s.step / (s.top * sigma) * step
+            alpha = s.step + (s.final_step - s.step) * it / max(s.iterations - 1, 1)
+            gains = gains + alpha / (s.top * sigma) * step
         stats.add(episodes)
         result.episode_J.append(float(episodes.J.mean()))
         result.env_steps += physics_steps(episodes, env)
@@ -212,7 +219,9 @@ def train(
         spent += time.perf_counter() - start
         if progress is not None:
             progress((it + 1) / s.iterations)
-    result.policy = _policy(env, gains, stats.std(), s)
+    if not result.curve:
+        result.policy = _policy(env, gains, stats.std(), s)
+        result.policy.meta["iteration"] = s.iterations
     result.wall_time = spent
     return result
 
@@ -226,6 +235,7 @@ def save(training: Training, rig: str, seed: int, path) -> None:
             "curve": np.array(training.curve, dtype=float).reshape(-1, 4),
             "episode_J": np.array(training.episode_J),
             "settings": np.array(json.dumps(training.policy.meta["settings"])),
+            "iteration": np.array(training.policy.meta["iteration"]),
             "rig": np.array(rig),
             "seed": np.array(seed),
             "env_steps": np.array(training.env_steps),
