@@ -149,3 +149,13 @@ def test_the_learning_curve_is_drawn_from_the_shipped_record(tmp_path):
     )
     assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 10_000
+
+
+def test_the_shipped_iterate_is_the_best_bounded_one_on_the_curve():
+    scores = iter([(5.0, 5.0, False), (9.0, 9.0, True), (7.0, 7.0, True)])
+    settings = ars.ArsSettings(
+        iterations=2, directions=2, episodes=1, top=1, periods=20, eval_every=1
+    )
+    training = ars.train("report", 3, settings, evaluate=lambda policy: next(scores))
+    assert training.policy.meta["iteration"] == 2  # bounded, and below the other bounded one
+    assert [point[0] for point in training.curve] == [0, 1, 2] and len(training.digests) == 2

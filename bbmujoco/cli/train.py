@@ -152,8 +152,11 @@ def _report(training, rig: str, out: Path) -> None:
         f"environment steps: {training.env_steps} in {training.wall_time:.1f} s "
         f"({rate:.0f}/s; bare mj_step {bare:.0f}/s on one core, ratio {rate / bare:.2f})"
     )
-    for it, steps, J, J_quiet in training.curve:
-        print(f"  iteration {it:4d}  steps {steps:10d}  J {J:9.3f}  J without noise {J_quiet:9.3f}")
+    for it, steps, J, J_quiet, bounded in training.curve:
+        print(
+            f"  iteration {it:4d}  steps {steps:10d}  J {J:9.3f}  J without noise {J_quiet:9.3f}"
+            f"  {'bounded' if bounded else 'NOT bounded'}"
+        )
 
 
 def _figure(curve, lines: dict[str, float], args: argparse.Namespace) -> None:

@@ -36,7 +36,7 @@ from bbmujoco.workers import in_order
 
 @dataclass(frozen=True)
 class ArsSettings:
-    """The training's settings (docs/ars.md#settings).
+    """The training's settings (docs/ars.md#the-algorithm-and-its-settings).
 
     Attributes
     ----------
@@ -59,15 +59,15 @@ class ArsSettings:
         Iterations between two points of the learning curve (0: none).
     """
 
-    iterations: int = 60
+    iterations: int = 25
     directions: int = 8
-    episodes: int = 3
+    episodes: int = 4
     top: int = 4
-    step: float = 0.1
-    final_step: float = 0.02
-    noise: float = 0.05
+    step: float = 0.05
+    final_step: float = 0.01
+    noise: float = 0.03
     periods: int = 800
-    eval_every: int = 10
+    eval_every: int = 5
 
 
 @dataclass
@@ -78,12 +78,13 @@ class Training:
     ----------
     policy : LinearPolicy
         The shipped iterate: of those the learning curve scored, the one with the lowest
-        J on the suite (the last iterate without a curve); its ``meta["iteration"]``.
+        J on the suite among those bounded on every case if any is (the last iterate
+        without a curve); its ``meta["iteration"]``.
     digests : list of str
         The digest of the iterate after each iteration.
-    curve : list of (iteration, env steps, J, J_quiet)
+    curve : list of (iteration, env steps, J, J_quiet, bounded)
         The learning curve: physics steps so far, the suite's mean J over every case and
-        over those without noise.
+        over those without noise, and 1.0 if every case stayed bounded, else 0.0.
     episode_J : list of float
         Each iteration's mean J over its episodes.
     env_steps : int
@@ -94,7 +95,7 @@ class Training:
 
     policy: LinearPolicy
     digests: list[str] = field(default_factory=list)
-    curve: list[tuple[int, int, float, float]] = field(default_factory=list)
+    curve: list[tuple[int, int, float, float, float]] = field(default_factory=list)
     episode_J: list[float] = field(default_factory=list)
     env_steps: int = 0
     wall_time: float = 0.0
@@ -168,7 +169,7 @@ def train(
     *,
     jobs: int = 1,
     scheduler: str | None = None,
-    evaluate: Callable[[LinearPolicy], tuple[float, float]] | None = None,
+    evaluate: Callable[[LinearPolicy], tuple[float, float, bool]] | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> Training:
     """Train a policy for ``rig`` from ``seed``; ``evaluate`` gives the curve's J.
@@ -184,16 +185,18 @@ def train(
     stats = RunningStats(n)
     result = Training(policy=_policy(env, gains, stats.std(), s))
     spent = 0.0
+    shipped: tuple[bool, float] | None = None  # the shipped iterate's rank: (unbounded, J)
     for it in range(s.iterations + 1):
         std = stats.std()
         scale = np.where(std < MIN_STD, 1.0, std)
         if evaluate is not None and s.eval_every and (it % s.eval_every == 0 or it == s.iterations):
             candidate = _policy(env, gains, std, s)
-            J, J_quiet = evaluate(candidate)
-            if not result.curve or J < min(point[2] for point in result.curve):
-                result.policy = candidate
+            J, J_quiet, bounded = evaluate(candidate)
+            rank = (not bounded, J)
+            if shipped is None or rank < shipped:
+                shipped, result.policy = rank, candidate
                 candidate.meta["iteration"] = it
-            result.curve.append((it, result.env_steps, J, J_quiet))
+            result.curve.append((it, result.env_steps, J, J_quiet, float(bounded)))
         if it == s.iterations:
             break
         start = time.perf_counter()
@@ -232,7 +235,7 @@ def save(training: Training, rig: str, seed: int, path) -> None:
         path,
         {
             "digests": np.array(training.digests),
-            "curve": np.array(training.curve, dtype=float).reshape(-1, 4),
+            "curve": np.array(training.curve, dtype=float).reshape(-1, 5),
             "episode_J": np.array(training.episode_J),
             "settings": np.array(json.dumps(training.policy.meta["settings"])),
             "iteration": np.array(training.policy.meta["iteration"]),
