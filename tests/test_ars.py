@@ -86,6 +86,14 @@ def test_features_start_from_the_first_readings():
     assert z[:, 4].tolist() == pytest.approx([0.0, 0.1]) and z[:, 5].tolist() == [1.0, 1.0]
 
 
+def test_a_seed_gives_the_same_iterates_and_another_seed_others():
+    settings = ars.ArsSettings(iterations=2, directions=2, episodes=1, top=1, periods=40)
+    first, again, other = (ars.train("report", seed, settings) for seed in (7, 7, 8))
+    assert first.digests == again.digests and len(first.digests) == 2
+    assert first.digests[0] != other.digests[0]
+
+
+@pytest.mark.slow
 def test_retraining_reproduces_the_shipped_iterates():
     """The first iteration of the shipped training, redone: its digest, bit for bit."""
     settings = ars.settings_of(SHIPPED)
