@@ -98,7 +98,8 @@ def test_retraining_reproduces_the_shipped_iterates():
     """The first iteration of the shipped training, redone: its digest, bit for bit."""
     settings = ars.settings_of(SHIPPED)
     seed = int(SHIPPED.meta["seed"])
-    again = ars.train("report", seed, ars.ArsSettings(**{**vars(settings), "iterations": 1}))
+    quiet = ars.ArsSettings(**{**vars(settings), "eval_every": 0})
+    again = ars.train("report", seed, quiet, until=1)
     assert again.digests == SHIPPED.meta["digests"][:1].tolist()
     assert len(SHIPPED.meta["digests"]) == settings.iterations
 

@@ -171,11 +171,13 @@ def train(
     scheduler: str | None = None,
     evaluate: Callable[[LinearPolicy], tuple[float, float, bool]] | None = None,
     progress: Callable[[float], None] | None = None,
+    until: int | None = None,
 ) -> Training:
     """Train a policy for ``rig`` from ``seed``; ``evaluate`` gives the curve's J.
 
     ``jobs``/``scheduler``: where the episodes run (:func:`run_episodes`); the result does
-    not depend on them.
+    not depend on them. ``until``: stop after that many iterations of the schedule
+    (a retraining's first iterates, checked against the digests).
     """
     s = settings
     env = make_env(rig)
@@ -197,7 +199,7 @@ def train(
                 shipped, result.policy = rank, candidate
                 candidate.meta["iteration"] = it
             result.curve.append((it, result.env_steps, J, J_quiet, float(bounded)))
-        if it == s.iterations:
+        if it == s.iterations or it == until:
             break
         start = time.perf_counter()
         deltas = rng.standard_normal((s.directions, n))
