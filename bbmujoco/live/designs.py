@@ -70,7 +70,10 @@ class Designs:
                     continue
                 if progress is not None:
                     progress(f"{name} on {estimator}")
-                self._built[name, estimator] = make(name, estimator, p)[0]
+                try:
+                    self._built[name, estimator] = make(name, estimator, p)[0]
+                except UserError:  # none for this machine (ars: no policy trained for it)
+                    continue
 
     def get(self, spec: str, estimator: str | None) -> tuple[Controller, str | None]:
         """The controller ``spec`` on ``estimator`` (None: its default) and its estimator.
@@ -85,5 +88,7 @@ class Designs:
         """
         if spec in BUILT_IN:
             estimator = check(spec, estimator)
+            if (spec, estimator) not in self._built:
+                raise UserError(f"{spec} has no design for this machine")
             return self._built[spec, estimator], estimator
         return make(spec, estimator, self.p)
