@@ -80,10 +80,11 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[]
     if rig is None:
         return None
     policy, s = shipped(rig), ArsSettings()
-    deltas = np.random.default_rng(1).standard_normal((s.directions, policy.gains.size))
+    n = s.directions // 4 if quick else s.directions  # whole episodes: set-up is a share
+    deltas = np.random.default_rng(1).standard_normal((n, policy.gains.size))
     gains = np.concatenate([policy.gains + s.noise * deltas, policy.gains - s.noise * deltas])
-    seeds = list(range(s.directions)) * 2
-    periods = s.periods // 4 if quick else s.periods
+    seeds = list(range(n)) * 2
+    periods = s.periods
     scale = policy.scale()
 
     def work() -> int:
