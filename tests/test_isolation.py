@@ -167,7 +167,7 @@ def test_a_controller_that_hangs_is_killed_at_the_case_limit(submission):
     case = hidden_case(trajectory(1, p, 2.0), p)
     score = run_case(spec, p, case, limits=Limits(case=10.0))
     assert score.failed and not score.finished
-    assert score.reason == "no result within the case limit of 10 s (killed)"
+    assert score.reason == "no result within the limit of 10 s (killed)"
 
 
 def test_untimed_keeps_the_process_and_drops_the_clock(submission):

@@ -17,8 +17,13 @@ neither. So one file can be graded on two rigs.
 
 :func:`resolve` checks a spec once, before anything runs, and returns a
 :class:`ControllerSpec` whose :meth:`~ControllerSpec.build` makes the controller (in a worker
-process too: it pickles). ``score``, ``simulate``, ``montecarlo``, the env's
-:meth:`~bbmujoco.envs.ControllerPolicy.from_spec` and the study all name controllers so.
+process too: it pickles). ``simulate``, ``montecarlo``, the env's
+:meth:`~bbmujoco.envs.ControllerPolicy.from_spec` and the study, which run the controller in
+this process anyway, name controllers so: a user's class is imported and constructed once
+here to prove it works. ``score``, which does not trust a submission, names them by
+:func:`locate` instead, which runs none of the user's code (the board loads a submission in
+a process of its own, :mod:`bbmujoco.analysis.benchmark.scoring`); what the user's code
+raises, at import or in its constructor, is a :class:`SubmissionFailed`.
 """
 
 from __future__ import annotations
@@ -40,7 +45,11 @@ from bbmujoco.simulation.plant import Plant
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
 from controllers import Controller
 
-__all__ = ["ControllerSpec", "resolve"]
+__all__ = ["ControllerSpec", "SubmissionFailed", "locate", "resolve"]
+
+
+class SubmissionFailed(UserError):
+    """The user's code raised: when its module was imported, or in its constructor."""
 
 
 @dataclass(frozen=True)
@@ -81,8 +90,30 @@ class ControllerSpec:
             If the user's constructor raises.
         """
         if self.user_class:
-            return _construct(self.name, plant.params if plant is not None else None)
+            return self.construct(plant.params if plant is not None else None)
         return build(self.name, plant, self.estimator)
+
+    def construct(self, params: BallBeamParams | None) -> Controller:
+        """A new instance of the user's class for machine ``params`` (default the report's).
+
+        Its module is loaded (once per process) and the class called by the constructor
+        convention (see the module).
+
+        Raises
+        ------
+        SubmissionFailed
+            If the module raises when it is imported, or the constructor raises.
+        UserError
+            If the module or the class is not there, or is not a
+            :class:`~controllers.Controller` class.
+        """
+        cls = _user_class(self.name)
+        try:
+            return cls(**_arguments(cls, params or BallBeamParams()))
+        except Exception as exc:  # noqa: BLE001 - the user's code: any failure is theirs
+            raise SubmissionFailed(
+                f"controller {self.name!r}: {cls.__name__}() raised {type(exc).__name__}: {exc}"
+            ) from None
 
 
 def resolve(
@@ -99,7 +130,27 @@ def resolve(
     UserError
         An unknown built-in, a module that does not import, a file that does not load, a
         missing attribute, not a :class:`~controllers.Controller` class, a constructor that
-        raises, a bad estimator.
+        raises (:class:`SubmissionFailed`), a bad estimator.
+    """
+    named = locate(spec, estimator)
+    if named.user_class:
+        named.construct(params)
+    return named
+
+
+def locate(spec: str, estimator: str | None = None) -> ControllerSpec:
+    """Check the controller ``spec`` names as far as can be done without running its code.
+
+    A built-in and its estimator as :func:`resolve` checks them; for ``module:Class`` its
+    module must be found (only the top-level package is looked up, not imported), for
+    ``file.py:Class`` the file must exist. Whether the module imports, has the class and
+    the class constructs is left to :meth:`ControllerSpec.construct`.
+
+    Raises
+    ------
+    UserError
+        An unknown built-in, a bad estimator, a spec that is not ``module:Class``, a module
+        that is not found, a file that does not exist.
     """
     if ":" not in spec:
         if spec not in BUILT_IN:
@@ -107,8 +158,25 @@ def resolve(
                 f"controller must be one of {', '.join(BUILT_IN)} or module:Class, got {spec!r}"
             )
         return ControllerSpec(spec, check(spec, estimator))
-    _construct(spec, params)
+    module_name, _, attribute = spec.rpartition(":")
+    if not module_name or not attribute:
+        raise UserError(f"controller {spec!r} must be a built-in name or module:Class")
+    if module_name.endswith(".py"):
+        if not Path(module_name).is_file():
+            raise UserError(f"controller file {module_name!r} does not exist")
+    else:
+        top = module_name.partition(".")[0]
+        _working_folder_first()
+        if top not in sys.modules and importlib.util.find_spec(top) is None:
+            raise UserError(f"controller {spec!r}: no module named {top!r}")
     return ControllerSpec(spec, None)
+
+
+def _working_folder_first() -> None:
+    """Put the working folder on ``sys.path`` (first, if it is not there), as uvicorn does."""
+    folder = os.getcwd()
+    if folder not in sys.path:
+        sys.path.insert(0, folder)
 
 
 def _load(module_name: str) -> ModuleType:
@@ -119,9 +187,7 @@ def _load(module_name: str) -> ModuleType:
     first on ``sys.path``.
     """
     if not module_name.endswith(".py"):
-        folder = os.getcwd()
-        if folder not in sys.path:
-            sys.path.insert(0, folder)
+        _working_folder_first()
         return importlib.import_module(module_name)
     path = Path(module_name).resolve()
     if not path.is_file():
@@ -141,16 +207,18 @@ def _load(module_name: str) -> ModuleType:
 
 
 def _user_class(spec: str) -> type[Controller]:
-    """Import ``module:Class`` with the working folder on ``sys.path``; UserError if unusable."""
+    """Import ``module:Class`` (a spec :func:`locate` passed); UserError if unusable.
+
+    SubmissionFailed if the import raises (the module's own code, or a module it imports,
+    is not there).
+    """
     module_name, _, attribute = spec.rpartition(":")
-    if not module_name or not attribute:
-        raise UserError(f"controller {spec!r} must be a built-in name or module:Class")
     try:
         module = _load(module_name)
     except UserError:
         raise
     except Exception as exc:  # noqa: BLE001 - whatever the import raised, the spec is unusable
-        raise UserError(
+        raise SubmissionFailed(
             f"controller {spec!r}: cannot import {module_name!r} ({type(exc).__name__}: {exc})"
         ) from None
     loaded = getattr(module, attribute, None)
@@ -177,16 +245,3 @@ def _arguments(cls: type, params: BallBeamParams) -> dict[str, object]:
     names = {q.name for q in parameters if q.kind is not inspect.Parameter.POSITIONAL_ONLY}
     return {k: v for k, v in offered.items() if k in names}
 
-
-def _construct(spec: str, params: BallBeamParams | None = None) -> Controller:
-    """An instance of the user's class ``spec`` for machine ``params`` (default the report's).
-
-    UserError if its constructor raises.
-    """
-    cls = _user_class(spec)
-    try:
-        return cls(**_arguments(cls, params or BallBeamParams()))
-    except Exception as exc:  # noqa: BLE001 - the user's code: any failure is theirs
-        raise UserError(
-            f"controller {spec!r}: {cls.__name__}() raised {type(exc).__name__}: {exc}"
-        ) from None

@@ -22,7 +22,7 @@ from bbmujoco.analysis.benchmark.scoring import board_cases
 from bbmujoco.analysis.benchmark.suite import PLANT, Case
 from bbmujoco.analysis.benchmark.tables import bounds_table, failures_table, oracle_table
 from bbmujoco.analysis.catalog import BUILT_IN, ESTIMATORS
-from bbmujoco.analysis.controller_spec import resolve
+from bbmujoco.analysis.controller_spec import locate
 from bbmujoco.analysis.metrics import run_metrics
 from bbmujoco.cli import arguments as a
 from bbmujoco.errors import UserError
@@ -203,7 +203,7 @@ def figure(
     """The oracle's run on ``case`` beside the best built-in's there, to --oracle-figure."""
     from bbmujoco.rendering.oracle_figure import oracle_figure  # matplotlib: only when asked
 
-    specs = {row.spec: resolve(row.spec, args.estimator, p) for row in board.rows}
+    specs = {row.spec: locate(row.spec, args.estimator) for row in board.rows}
     scored = [
         (c.J, row.spec)
         for row in board.rows

@@ -9,7 +9,12 @@ period of every case it ran (:class:`~bbmujoco.analysis.benchmark.timing.TimedCo
 A user's submission runs each case in a process of its own under
 :class:`~bbmujoco.analysis.benchmark.isolation.Limits`: whatever it does wrong (raise,
 return a voltage that is not finite, miss its deadline, hang, exit) fails that case with the
-reason, and the board goes on. The built-ins run unchecked, as they always did.
+reason, and the board goes on. None of its code runs in the scoring process: before the
+board it is loaded and constructed once more in a process of its own, under the limit of a
+case of no periods. A spec that names nothing there (no such class, not a Controller) is
+refused then; a submission whose import or constructor raises, exits or hangs has every
+case failed with that reason, and is not run on them. The built-ins run unchecked, as
+they always did.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from __future__ import annotations
 import functools
 import os
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 
 import numpy as np
@@ -27,7 +33,7 @@ from bbmujoco.analysis.benchmark.isolation import Disqualified, Limits, WorkerLo
 from bbmujoco.analysis.benchmark.results import CaseScore, ControllerScore, Scoreboard, StepScore
 from bbmujoco.analysis.benchmark.suite import PLANT, Case, run_on, select_cases
 from bbmujoco.analysis.benchmark.timing import TimedController
-from bbmujoco.analysis.controller_spec import ControllerSpec, resolve
+from bbmujoco.analysis.controller_spec import ControllerSpec, SubmissionFailed, locate
 from bbmujoco.analysis.metrics import (
     REPORT_RULE,
     FailureRule,
@@ -50,9 +56,10 @@ def designed(spec: ControllerSpec, p: BallBeamParams) -> Controller:
     A built-in is designed on the :data:`~bbmujoco.analysis.benchmark.suite.PLANT` once per
     process and reused, reset, for every case it runs (its design, a second or so for
     ``tvlqr``, depends only on these arguments; a reset controller runs as a new one). A
-    user's class is constructed anew for each case: its reset is not ours to trust.
+    user's class is constructed anew for each case, for ``p``: its reset is not ours to
+    trust.
     """
-    return spec.build(None) if spec.user_class else _built_in(spec, p)
+    return spec.construct(p) if spec.user_class else _built_in(spec, p)
 
 
 @functools.cache
@@ -122,6 +129,52 @@ def _scored(
     )
 
 
+def _constructed(spec: ControllerSpec, p: BallBeamParams) -> UserError | None:
+    """In the submission's process: what loading and constructing it for ``p`` raised, if any."""
+    try:
+        spec.construct(p)
+    except UserError as exc:
+        return exc
+    return None
+
+
+def _load_failure(spec: ControllerSpec, p: BallBeamParams, limits: Limits) -> str | None:
+    """Why the user's ``spec`` cannot run a case on ``p``, if it cannot.
+
+    It is loaded and constructed in a process of its own, killed past ``limits.load``.
+
+    Raises
+    ------
+    UserError
+        If it names nothing there: no such class in the module, not a Controller class.
+    """
+    try:
+        error = call_isolated(_constructed, (spec, p), limits.load)
+    except WorkerLost as exc:
+        return f"loading it: {exc}"
+    if isinstance(error, SubmissionFailed):
+        return str(error)
+    if error is not None:
+        raise error
+    return None
+
+
+def _load_failures(
+    specs: Sequence[ControllerSpec], p: BallBeamParams, limits: Limits, jobs: int
+) -> dict[str, str]:
+    """The reason each user's spec of ``specs`` that cannot run fails, by name.
+
+    Each is loaded in a process of its own, ``jobs`` at a time (the threads only wait).
+    """
+    users = {spec.name: spec for spec in specs if spec.user_class}
+    if not users:
+        return {}
+    load = functools.partial(_load_failure, p=p, limits=limits)
+    with ThreadPoolExecutor(min(jobs, len(users))) as pool:
+        reasons = pool.map(load, users.values())
+        return {name: why for name, why in zip(users, reasons, strict=True) if why is not None}
+
+
 Task = tuple[ControllerSpec, BallBeamParams, Case, FailureRule, Limits | None]
 
 
@@ -169,7 +222,7 @@ def score(
     ----------
     specs : sequence of str
         Built-in names, ``module:Class`` or ``file.py:Class``
-        (:func:`~bbmujoco.analysis.controller_spec.resolve`).
+        (:func:`~bbmujoco.analysis.controller_spec.locate`).
     estimator : str, optional
         ``"true"`` or ``"kalman"`` for the built-ins (default: each one's own); a user's
         class ignores it.
@@ -202,7 +255,8 @@ def score(
     Raises
     ------
     UserError
-        For a bad spec, estimator, case name or ``jobs`` (before anything runs).
+        For a bad spec, estimator, case name or ``jobs`` (before any case runs; a user's
+        spec that names no Controller class there, once it is loaded).
     """
     if not specs:
         raise UserError("give at least one controller")
@@ -210,21 +264,30 @@ def score(
         raise UserError(f"jobs must be at least 1, got {jobs}")
     p = params or BallBeamParams()
     selected = board_cases(p, cases, trajectory)
-    resolved = [resolve(spec, estimator, p) for spec in specs]
+    located = [locate(spec, estimator) for spec in specs]
     rule = failure_rule(rig, p)
     limits = limits or Limits()
+    jobs = jobs or os.cpu_count() or 1
+    failed = _load_failures(located, p, limits, jobs)
     tasks = [
         (spec, p, case, rule, limits if spec.user_class else None)
-        for spec in resolved
+        for spec in located
+        if spec.name not in failed
         for case in selected
     ]
-    results = _run_all(
-        tasks, jobs or os.cpu_count() or 1, progress or (lambda _: None), scheduler
-    )
-    n = len(selected)
+    results = iter(_run_all(tasks, jobs, progress or (lambda _: None), scheduler))
     rows = tuple(
-        ControllerScore(spec.name, spec.estimator, tuple(results[i * n : (i + 1) * n]))
-        for i, spec in enumerate(resolved)
+        ControllerScore(
+            spec.name,
+            spec.estimator,
+            tuple(
+                CaseScore.aborted(case.name, case.noise, failed[spec.name])
+                if spec.name in failed
+                else next(results)
+                for case in selected
+            ),
+        )
+        for spec in located
     )
     return Scoreboard(
         rows=rows,
