@@ -73,6 +73,16 @@ class Hangs(Good):
         time.sleep(3600)
 
 
+class RaisesInInit(Good):
+    def __init__(self, params, period):
+        raise ValueError("no gains for this rig")
+
+
+class ExitsInInit(Good):
+    def __init__(self, params, period):
+        os._exit(4)
+
+
 class Takes:
     pass
 
@@ -116,8 +126,8 @@ BAD = {
 def submission(tmp_path_factory):
     path = tmp_path_factory.mktemp("class") / "student.py"
     path.write_text(textwrap.dedent(SUBMISSION))
+    (path.parent / "stuck.py").write_text("import time\n\ntime.sleep(3600)\n")
     return path
-
 
 
 def scored(*args):
@@ -158,6 +168,31 @@ def test_four_bad_controllers_fail_with_their_reasons_and_the_good_one_scores_al
     assert first["rig"] == "bb01" and first["trajectory"]["seed"] == 1
     assert together["limits"] == {"period": 0.05, "misses": 0, "case": None}
     assert together["rule"]["r_low"] == load_params(rig="bb01").ball_radius
+
+
+#: A submission that breaks as it loads, and why its cases fail (each: none of them ran).
+BROKEN = {
+    "stuck.py:Good": "loading it: no result within the limit of 15 s (killed)",
+    "student.py:ExitsInInit": "loading it: its process exited with code 4",
+    "student.py:RaisesInInit": "RaisesInInit() raised ValueError: no gains for this rig",
+}
+
+
+@pytest.mark.slow
+def test_a_submission_that_hangs_exits_or_raises_as_it_loads_fails_and_the_board_goes_on(
+    submission, boards
+):
+    """None of a submission's code runs in the scoring process: an import that hangs, a
+    constructor that exits or raises fail that submission's cases, and the good one beside
+    them scores as it does alone."""
+    folder = submission.parent
+    specs = [f"{folder / name}" for name in BROKEN]
+    board = scored(*specs, f"{submission}:Good", *HIDDEN, "--case-limit", "15", "--jobs", "2")
+    rows = {row["controller"].rpartition("/")[2]: row for row in board["controllers"]}
+    for name, reason in BROKEN.items():
+        (case,) = rows[name]["cases"]
+        assert case["failed"] and case["J"] is None and reason in case["reason"], case
+    assert without_timing(rows["student.py:Good"]) == without_timing(boards[0]["controllers"][0])
 
 
 @pytest.mark.slow
@@ -219,6 +254,7 @@ def test_the_constructor_convention(submission, name, given):
     ("spec", "message"),
     [
         ("nofile_here.py:X", "controller file 'nofile_here.py' does not exist"),
+        ("no_module_here:X", "no module named 'no_module_here'"),
         ("{file}:Missing", "has no 'Missing'"),
         ("{file}:Takes", "Takes is not a controllers.Controller"),
     ],
