@@ -19,8 +19,12 @@ from interrupt import interrupted_montecarlo
 from test_score import without_timing
 
 from bbmujoco import workers
+from bbmujoco.analysis.benchmark import run_case
+from bbmujoco.analysis.benchmark.hidden import hidden_case, trajectory
+from bbmujoco.analysis.controller_spec import locate
 from bbmujoco.analysis.parameter_study import monte_carlo
 from bbmujoco.errors import ComputationFailed, UserError
+from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.study.report import measure_all
 from bbmujoco.workers import DASK_HINT, in_order
 
@@ -59,6 +63,46 @@ def test_score_on_dask_is_the_local_pool_bit_for_bit(scheduler):
     board = without_timing(json.loads(local.stdout))
     assert len(board["controllers"]) == 2
     assert without_timing(json.loads(dask.stdout)) == board
+
+
+#: A submission that holds the voltage at zero, and one that exits its process at once.
+SUBMISSION = """
+import os
+
+from controllers import Controller
+
+
+class Zero(Controller):
+    def reset(self, x0):
+        pass
+
+    def command(self, observation, r_ref, u_applied_prev):
+        return 0.0
+
+
+class Exits(Zero):
+    def command(self, observation, r_ref, u_applied_prev):
+        os._exit(3)
+"""
+
+
+@pytest.mark.slow
+def test_a_submission_runs_isolated_on_a_dask_worker(scheduler, tmp_path):
+    """A Dask worker is daemonic, and a submission's case runs in a child process of its
+    own: it does there, with this process's numbers, and an exit fails its case, not the
+    worker."""
+    path = tmp_path / "mine.py"
+    path.write_text(SUBMISSION)
+    res = run_in_process(
+        "score", f"{path}:Zero", f"{path}:Exits", "--json", "--trajectory", "random",
+        "--seed", "1", "--duration", "1", "--scheduler", scheduler,
+    )  # fmt: skip
+    assert res.returncode == 0, res.stderr
+    zero, exits = json.loads(res.stdout)["controllers"]
+    assert exits["reasons"] == {"hidden-1": "its process exited with code 3"}
+    p = BallBeamParams()
+    here = run_case(locate(f"{path}:Zero"), p, hidden_case(trajectory(1, p, 1.0), p))
+    assert zero["cases"][0]["J"] == here.J  # it ran to the end (0 V: the ball rolls off)
 
 
 def _dies_once(marker: str, log: str, i: int) -> int:
