@@ -8,9 +8,9 @@ import pytest
 from cli_runner import run_in_process
 from test_score import refused, without_timing
 
-from bbmujoco.analysis.benchmark import UNTIMED, Limits, Scoreboard, run_case
+from bbmujoco.analysis.benchmark import UNTIMED, Limits, Scoreboard, designed, run_case
 from bbmujoco.analysis.benchmark.hidden import hidden_case, trajectory
-from bbmujoco.analysis.controller_spec import resolve
+from bbmujoco.analysis.controller_spec import locate, resolve
 from bbmujoco.machine.params import BallBeamParams, load_params
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
@@ -248,6 +248,11 @@ def test_the_constructor_convention(submission, name, given):
         assert controller.bare
     else:
         assert {k: getattr(controller, k) for k in given} == {k: offered[k] for k in given}
+
+
+def test_a_case_constructs_the_submission_for_its_machine(submission):
+    p = load_params(rig="bb01")
+    assert designed(locate(f"{submission}:Convention"), p).params == p
 
 
 @pytest.mark.parametrize(
