@@ -259,9 +259,8 @@ def test_a_case_constructs_the_submission_for_its_machine(submission):
     ("spec", "message"),
     [
         ("nofile_here.py:X", "controller file 'nofile_here.py' does not exist"),
-        ("no_module_here:X", "no module named 'no_module_here'"),
-        ("{file}:Missing", "has no 'Missing'"),
-        ("{file}:Takes", "Takes is not a controllers.Controller"),
+        ("no_module_here:X", "cannot import 'no_module_here' (no module named"),
+        ("{file}:Missing", "has no 'Missing'"),  # found once loaded, in its process
     ],
 )
 def test_a_bad_file_submission_is_refused_in_one_line(submission, spec, message):

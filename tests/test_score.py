@@ -2,6 +2,7 @@
 
 import json
 import math
+import re
 import sys
 import textwrap
 from dataclasses import replace
@@ -22,6 +23,8 @@ from bbmujoco.analysis.benchmark import (
     detail_tables,
     summary_table,
 )
+from bbmujoco.analysis.controller_spec import SubmissionFailed, resolve
+from bbmujoco.errors import UserError
 from bbmujoco.simulation.run import Run
 
 DT = 0.01  # s: the control period the runs are sampled at
@@ -300,11 +303,7 @@ def test_the_table_and_its_details():
     [
         ("pid", "controller must be one of lqr, lqg"),
         ("nosuchmodule_for_score:X", "cannot import 'nosuchmodule_for_score'"),
-        ("os:path", "'path' is not a class"),
-        ("os:nothing_here", "has no 'nothing_here'"),
-        ("{mod}:NotAController", "NotAController is not a controllers.Controller"),
-        ("{mod}:Raises", "Raises() raised RuntimeError: no gains file"),
-        ("controllers:Controller", "Controller() raised TypeError"),
+        ("os:nothing_here", "has no 'nothing_here'"),  # found once loaded, in its process
         (":Wrapped", "must be a built-in name or module:Class"),
     ],
 )
@@ -313,13 +312,29 @@ def test_a_bad_controller_is_refused_in_one_line(user_folder, spec, message):
     assert refused(res, message)
 
 
+@pytest.mark.parametrize(
+    ("spec", "error", "message"),
+    [
+        ("os:path", UserError, "'path' is not a class"),
+        ("{mod}:NotAController", UserError, "NotAController is not a controllers.Controller"),
+        ("{mod}:Raises", SubmissionFailed, "Raises() raised RuntimeError: no gains file"),
+        ("controllers:Controller", SubmissionFailed, "Controller() raised TypeError"),
+    ],
+)
+def test_the_resolver_refuses_what_it_cannot_construct(user_folder, spec, error, message):
+    """In this process (where simulate, montecarlo and the env run a controller anyway); on
+    the board a spec is so refused, or its cases fail (SubmissionFailed), once it is loaded
+    in a process of its own (tests/test_isolation.py)."""
+    with pytest.raises(error, match=re.escape(message)):
+        resolve(spec.format(mod=USER))
+
+
 def test_the_env_policy_by_name_acts_as_the_built_in_it_names():
     """The resolver serves the env too: ``from_spec`` designs on the env's machine."""
     import gymnasium
 
     from bbmujoco.analysis.catalog import build
     from bbmujoco.envs import ControllerPolicy
-    from bbmujoco.errors import UserError
     from bbmujoco.machine.params import BallBeamParams
     from bbmujoco.simulation.mujoco_plant import MujocoPlant
 

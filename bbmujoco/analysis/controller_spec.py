@@ -168,7 +168,9 @@ def locate(spec: str, estimator: str | None = None) -> ControllerSpec:
         top = module_name.partition(".")[0]
         _working_folder_first()
         if top not in sys.modules and importlib.util.find_spec(top) is None:
-            raise UserError(f"controller {spec!r}: no module named {top!r}")
+            raise UserError(
+                f"controller {spec!r}: cannot import {module_name!r} (no module named {top!r})"
+            )
     return ControllerSpec(spec, None)
 
 
