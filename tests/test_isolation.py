@@ -8,9 +8,9 @@ import pytest
 from cli_runner import run_in_process
 from test_score import refused, without_timing
 
-from bbmujoco.analysis.benchmark import UNTIMED, Limits, Scoreboard, run_case
+from bbmujoco.analysis.benchmark import UNTIMED, Limits, Scoreboard, designed, run_case
 from bbmujoco.analysis.benchmark.hidden import hidden_case, trajectory
-from bbmujoco.analysis.controller_spec import resolve
+from bbmujoco.analysis.controller_spec import locate, resolve
 from bbmujoco.machine.params import BallBeamParams, load_params
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.sensors import CONTROL_PERIOD
@@ -73,6 +73,16 @@ class Hangs(Good):
         time.sleep(3600)
 
 
+class RaisesInInit(Good):
+    def __init__(self, params, period):
+        raise ValueError("no gains for this rig")
+
+
+class ExitsInInit(Good):
+    def __init__(self, params, period):
+        os._exit(4)
+
+
 class Takes:
     pass
 
@@ -116,8 +126,8 @@ BAD = {
 def submission(tmp_path_factory):
     path = tmp_path_factory.mktemp("class") / "student.py"
     path.write_text(textwrap.dedent(SUBMISSION))
+    (path.parent / "stuck.py").write_text("import time\n\ntime.sleep(3600)\n")
     return path
-
 
 
 def scored(*args):
@@ -160,6 +170,31 @@ def test_four_bad_controllers_fail_with_their_reasons_and_the_good_one_scores_al
     assert together["rule"]["r_low"] == load_params(rig="bb01").ball_radius
 
 
+#: A submission that breaks as it loads, and why its cases fail (each: none of them ran).
+BROKEN = {
+    "stuck.py:Good": "loading it: no result within the limit of 15 s (killed)",
+    "student.py:ExitsInInit": "loading it: its process exited with code 4",
+    "student.py:RaisesInInit": "RaisesInInit() raised ValueError: no gains for this rig",
+}
+
+
+@pytest.mark.slow
+def test_a_submission_that_hangs_exits_or_raises_as_it_loads_fails_and_the_board_goes_on(
+    submission, boards
+):
+    """None of a submission's code runs in the scoring process: an import that hangs, a
+    constructor that exits or raises fail that submission's cases, and the good one beside
+    them scores as it does alone."""
+    folder = submission.parent
+    specs = [f"{folder / name}" for name in BROKEN]
+    board = scored(*specs, f"{submission}:Good", *HIDDEN, "--case-limit", "15", "--jobs", "2")
+    rows = {row["controller"].rpartition("/")[2]: row for row in board["controllers"]}
+    for name, reason in BROKEN.items():
+        (case,) = rows[name]["cases"]
+        assert case["failed"] and case["J"] is None and reason in case["reason"], case
+    assert without_timing(rows["student.py:Good"]) == without_timing(boards[0]["controllers"][0])
+
+
 @pytest.mark.slow
 def test_a_controller_that_hangs_is_killed_at_the_case_limit(submission):
     spec = resolve(f"{submission}:Hangs")
@@ -167,7 +202,7 @@ def test_a_controller_that_hangs_is_killed_at_the_case_limit(submission):
     case = hidden_case(trajectory(1, p, 2.0), p)
     score = run_case(spec, p, case, limits=Limits(case=10.0))
     assert score.failed and not score.finished
-    assert score.reason == "no result within the case limit of 10 s (killed)"
+    assert score.reason == "no result within the limit of 10 s (killed)"
 
 
 def test_untimed_keeps_the_process_and_drops_the_clock(submission):
@@ -215,12 +250,17 @@ def test_the_constructor_convention(submission, name, given):
         assert {k: getattr(controller, k) for k in given} == {k: offered[k] for k in given}
 
 
+def test_a_case_constructs_the_submission_for_its_machine(submission):
+    p = load_params(rig="bb01")
+    assert designed(locate(f"{submission}:Convention"), p).params == p
+
+
 @pytest.mark.parametrize(
     ("spec", "message"),
     [
         ("nofile_here.py:X", "controller file 'nofile_here.py' does not exist"),
-        ("{file}:Missing", "has no 'Missing'"),
-        ("{file}:Takes", "Takes is not a controllers.Controller"),
+        ("no_module_here:X", "cannot import 'no_module_here' (no module named"),
+        ("{file}:Missing", "has no 'Missing'"),  # found once loaded, in its process
     ],
 )
 def test_a_bad_file_submission_is_refused_in_one_line(submission, spec, message):
