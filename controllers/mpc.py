@@ -57,17 +57,23 @@ rad/s, m, m/s; input ``u`` = motor voltage, V), and then from a steady-state tar
 
 import math
 import time
-from types import ModuleType
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import Controller, Observation
 from controllers.discretize import sampled_cost, zoh
 from controllers.errors import DesignError
 from controllers.lqr import LqrDesign, design_dlqr, lqr_weights
+from controllers.mpc_common import (
+    RHO0,
+    AngleBoundedQp,
+    HeldMpc,
+    hold_of,
+    osqp,
+    osqp_settings,
+    shifted_duals,
+)
 from controllers.rig_model import RigModel
 from controllers.validation import (
     I_R,
@@ -82,33 +88,7 @@ from controllers.validation import (
 __all__ = ["LinearMpc"]
 
 
-def _osqp() -> ModuleType:
-    """OSQP, imported on first use: its import costs a command that runs no MPC most of a second."""
-    import osqp
-
-    return osqp
-
-
-def _usable_statuses() -> frozenset:
-    """Return the OSQP statuses whose solution is used.
-
-    SOLVED_INACCURATE also ends a run that reached the iteration limit with residuals
-    within ten times the tolerances.
-    """
-    status = _osqp().SolverStatus
-    return frozenset(
-        {status.OSQP_SOLVED, status.OSQP_SOLVED_INACCURATE, status.OSQP_MAX_ITER_REACHED}
-    )
-
-
-#: OSQP's ADMM step size at set-up and after each reset (OSQP's default).
-_RHO0 = 0.1
-
-#: Relative tolerance of the check that ``period`` is a whole multiple of the control period.
-_MULTIPLE_RTOL = 1e-9
-
-
-class LinearMpc(Controller):
+class LinearMpc(HeldMpc):
     """Linear MPC with input and gear-angle limits and offset-free ball tracking.
 
     See the module's notes for the formulation.
@@ -174,13 +154,7 @@ class LinearMpc(Controller):
         self._x_lin, self._u_lin = rig.x_lin, rig.u_lin
         Q, R = lqr_weights(q, rho)
         period = positive_scalar(period, "period")
-        ratio = period / dt_control
-        hold = round(ratio)
-        if hold < 1 or abs(ratio - hold) > _MULTIPLE_RTOL * ratio:
-            raise DesignError(
-                f"period must be a whole multiple of the control period {dt_control:g} s, "
-                f"got {period:g} s ({ratio:.6g} control periods)"
-            )
+        hold = hold_of(period, dt_control)
         N = count(horizon, "horizon", 1)
         self._u_max = positive_scalar(u_max, "u_max")
         self._theta_max = positive_scalar(theta_max, "theta_max")
@@ -275,32 +249,18 @@ class LinearMpc(Controller):
         self._m = C.shape[0]
         self._lower = np.zeros(self._m)
         self._upper = np.zeros(self._m)
-        self._settings = {
-            "verbose": False,
-            "rho": _RHO0,
-            "eps_abs": tolerance,
-            "eps_rel": tolerance,
-            "max_iter": max_iter,
-            "warm_starting": True,
-            "polishing": polish,
-            # a fixed interval: OSQP's default 0 would adapt rho by wall time, not reproducibly
-            "adaptive_rho_interval": 25,
-            "check_termination": 5,
-        }
-        self._usable = _usable_statuses()
-        self._max_iter_status = _osqp().SolverStatus.OSQP_MAX_ITER_REACHED
-        self._prob = _osqp().OSQP()
-        self._prob.setup(H, np.zeros(self._nz), C, self._lower, self._upper, **self._settings)
-
-        excess = sp.vstack(
-            [sp.csc_matrix((nx, N)), -eye_N, sp.csc_matrix((N, N))], format="csc"
+        self._qp = AngleBoundedQp(
+            H,
+            np.zeros(self._nz),
+            C,
+            self._lower,
+            self._upper,
+            horizon=N,
+            theta_max=self._theta_max,
+            theta_penalty=theta_penalty,
+            settings=osqp_settings(tolerance, max_iter, polish),
         )
-        H_soft = sp.block_diag([H, 2.0 * theta_penalty * eye_N], format="csc")
-        C_soft = sp.hstack([C, excess], format="csc")
-        self._soft = _osqp().OSQP()
-        self._soft.setup(
-            H_soft, np.zeros(self._nz + N), C_soft, self._lower, self._upper, **self._settings
-        )
+        self._max_iter_status = osqp().SolverStatus.OSQP_MAX_ITER_REACHED
 
     # -- properties ---------------------------------------------------------------------
 
@@ -308,21 +268,6 @@ class LinearMpc(Controller):
     def lqr(self) -> LqrDesign:
         """The sampled LQR design at :attr:`period` the terminal cost comes from."""
         return self._lqr
-
-    @property
-    def period(self) -> float:
-        """The MPC's sampling period, s."""
-        return self._period
-
-    @property
-    def horizon(self) -> int:
-        """The number of moves predicted."""
-        return self._N
-
-    @property
-    def disturbance(self) -> float:
-        """The current input-disturbance estimate ``d``, V."""
-        return self._d
 
     @property
     def solve_times(self) -> NDArray[np.float64]:
@@ -369,69 +314,19 @@ class LinearMpc(Controller):
             The (absolute) state the run starts from, SI units; checked, otherwise unused.
         """
         state_vector(x0, "x0")
-        self._d = 0.0
-        self._x_prev: NDArray[np.float64] | None = None  # deviation state at the last solve
-        self._u_sum = 0.0
-        self._countdown = 0
-        self._u_hold = self._u_lin
-        self._plan_x: NDArray[np.float64] | None = None  # deviations from x_lin
-        self._plan_u: NDArray[np.float64] | None = None  # deviations from u_lin
-        self._y: NDArray[np.float64] | None = None
-        self._solve_times: list[float] = []
-        self._solve_iterations: list[int] = []
-        self._limit_hits = 0
-        self._softened = 0
-        self._failures = 0
+        self._restart(self._u_lin)  # the plan and the state: deviations from x_lin, u_lin
         # fresh solver states: OSQP's first rho and a zero start (so runs are reproducible)
-        for prob, size in ((self._prob, self._nz), (self._soft, self._nz + self._N)):
-            prob.update_settings(rho=_RHO0)
-            prob.warm_start(x=np.zeros(size), y=np.zeros(self._m))
+        self._qp.restart(RHO0)
 
-    def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
-        """Return the voltage to hold over the coming control period, V.
+    def _state(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The deviation from the linearization point."""
+        return x - self._x_lin
 
-        Solves every ``period / dt``-th call (the first after :meth:`reset`
-        included) and returns the held first move in between.
-
-        Parameters
-        ----------
-        observation : Observation
-            Its ``state`` (the absolute state, SI units) is required.
-        r_ref : float
-            Ball-position reference, m (read at the solving calls).
-        u_applied_prev : float
-            Voltage applied over the control period just ended, V; their average over an
-            MPC period drives the disturbance estimate.
-
-        Returns
-        -------
-        float
-            The voltage, V, within ``[-u_max, u_max]``.
-
-        Raises
-        ------
-        DesignError
-            If ``observation.state`` is None or not finite, or ``r_ref`` or the applied
-            voltages are not finite.
-        """
-        if observation.state is None:
-            raise DesignError("LinearMpc needs observation.state (full-state feedback), got None")
-        if self._x_prev is not None:
-            self._u_sum += u_applied_prev
-        if self._countdown > 0:
-            self._countdown -= 1
-            return self._u_hold
-        x = state_vector(observation.state, "observation.state") - self._x_lin
-        r_ref = finite_scalar(r_ref, "r_ref")
-        if self._x_prev is not None:
-            u_prev = finite_scalar(self._u_sum / self._hold, "the applied voltage") - self._u_lin
-            e = x - (self._Ad @ self._x_prev + self._Bd * (u_prev + self._d))
-            self._d += self._gain * float(self._Bd_pinv @ e)
-        self._x_prev = x
-        self._u_sum = 0.0
-        self._countdown = self._hold - 1
-        self._u_hold = self._solve(x, r_ref)
-        return self._u_hold
+    def _update_disturbance(self, x: NDArray[np.float64], u_prev: float) -> None:
+        """``d += gain Bd^+ e``, ``e`` the one-step prediction error of deviation ``x``."""
+        u_prev = u_prev - self._u_lin
+        e = x - (self._Ad @ self._x_prev + self._Bd * (u_prev + self._d))
+        self._d += self._gain * float(self._Bd_pinv @ e)
 
     def diagnostics(self) -> dict[str, float]:
         """Return the solver's statistics since the last reset (JSON-ready).
@@ -470,34 +365,24 @@ class LinearMpc(Controller):
         upper[nx : nx + N] = self._theta_max - theta_offset
         lower[nx + N :] = -self._u_max - self._u_lin - u_s
         upper[nx + N :] = self._u_max - self._u_lin - u_s
-        self._prob.update(l=lower, u=upper)
+        self._qp.update(l=lower, u=upper)
 
         shifted = self._shifted_plan(x, x_s, u_s)
         z0 = None
         if shifted is not None:
             plan_x, plan_u = shifted
             z0 = np.concatenate([(plan_x - x_s).ravel(), plan_u - u_s])
-            self._prob.warm_start(x=z0, y=self._shifted_duals())
 
         start = time.perf_counter()
-        result = self._prob.solve(raise_error=False)
-        iterations = int(result.info.iter)
-        if not self._solved(result):  # the angle bound cannot be met: soften it
-            self._soft.update(l=lower, u=upper)
-            if z0 is not None:
-                theta = z0[I_THETA + n : nx : n] + theta_offset
-                excess = theta - np.clip(theta, -self._theta_max, self._theta_max)
-                self._soft.warm_start(x=np.r_[z0, excess], y=self._shifted_duals())
-            result = self._soft.solve(raise_error=False)
-            iterations += int(result.info.iter)
-            self._softened += self._solved(result)
+        result, iterations, softened = self._qp.solve(z0, self._shifted_duals(), theta_offset)
+        self._softened += softened
         self._solve_times.append(time.perf_counter() - start)
         self._solve_iterations.append(iterations)
         info = result.info
         if info.iter >= self._max_iter or info.status_val == self._max_iter_status:
             self._limit_hits += 1
 
-        if self._solved(result):
+        if self._qp.solved(result):
             z = result.x
             self._plan_x = z[:nx].reshape(N + 1, n) + x_s
             self._plan_u = z[nx : nx + N] + u_s
@@ -513,12 +398,6 @@ class LinearMpc(Controller):
         if not math.isfinite(u):
             raise DesignError(f"the MPC voltage is not finite for x = {(x + self._x_lin).tolist()}")
         return u
-
-    def _solved(self, result: Any) -> bool:
-        """Whether an OSQP result's solution is used: a usable status, a finite ``x``."""
-        z = result.x
-        usable = result.info.status_val in self._usable
-        return usable and z is not None and bool(np.all(np.isfinite(z)))
 
     def _shifted_plan(
         self, x: NDArray[np.float64], x_s: NDArray[np.float64], u_s: float
@@ -542,11 +421,4 @@ class LinearMpc(Controller):
 
     def _shifted_duals(self) -> NDArray[np.float64]:
         """The last solve's dual variables advanced one step (zeros appended)."""
-        y = np.zeros(self._m)
-        if self._y is None:
-            return y
-        n, N, nx = N_STATES, self._N, self._nx
-        y[: nx - n] = self._y[n:nx]
-        y[nx : nx + N - 1] = self._y[nx + 1 : nx + N]
-        y[nx + N : -1] = self._y[nx + N + 1 :]
-        return y
+        return shifted_duals(self._y, self._m, self._N)

@@ -70,11 +70,17 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 
-from controllers.base import Controller, Observation
 from controllers.discretize import sampled_cost
 from controllers.errors import DesignError
 from controllers.lqr import LqrDesign, design_dlqr, lqr_weights
-from controllers.mpc import _MULTIPLE_RTOL, _RHO0, _osqp, _usable_statuses
+from controllers.mpc_common import (
+    AngleBoundedQp,
+    HeldMpc,
+    hold_of,
+    osqp,
+    osqp_settings,
+    shifted_duals,
+)
 from controllers.validation import (
     I_THETA,
     N_STATES,
@@ -154,6 +160,16 @@ def _target_solver(dynamics: ca.Function) -> ca.Function:
     return ca.rootfinder("target", "newton", residual, {"error_on_fail": False})
 
 
+def _in_range(values: NDArray[np.float64]) -> bool:
+    """Whether QP data are finite and within the square root of OSQP's infinity.
+
+    Beyond OSQP's infinity a bound is infinite to it (and an equality row's lower bound
+    then exceeds its clipped upper one); squared, as the factorization squares the
+    matrix's entries, such data would overflow. Only a model far off its domain gives them.
+    """
+    return bool(np.all(np.abs(values) < math.sqrt(osqp().constant("OSQP_INFTY"))))
+
+
 class _Pattern:
     """A sparse matrix of fixed pattern whose values are set from a dense list of entries.
 
@@ -180,7 +196,7 @@ class _Pattern:
         return out
 
 
-class NonlinearMpc(Controller):
+class NonlinearMpc(HeldMpc):
     """Nonlinear MPC by real-time iterations, with input and gear-angle limits.
 
     See the module's notes for the formulation.
@@ -210,6 +226,9 @@ class NonlinearMpc(Controller):
     theta_guess : float
         A guess of the gear angle that levels the beam, rad: the steady-state target's
         first Newton guess.
+    theta_penalty : float
+        Weight of the squared excess over ``theta_max`` when the bound cannot be met,
+        1/rad^2 (> 0; see the module's notes).
     substeps : int
         Runge-Kutta steps per MPC period in the prediction, >= 1.
     iterations : int
@@ -243,6 +262,7 @@ class NonlinearMpc(Controller):
         theta_max: float = 1.0,
         r_lin: float = 0.5,
         theta_guess: float = 0.0,
+        theta_penalty: float = 1e3,
         substeps: int = 1,
         iterations: int = 1,
         max_iter: int = 4000,
@@ -256,17 +276,11 @@ class NonlinearMpc(Controller):
         self._q, self._rho = tuple(np.diag(Q)), float(R[0, 0])
         self._Q, self._R = Q, R
         period = positive_scalar(period, "period")
-        ratio = period / dt
-        hold = round(ratio)
-        if hold < 1 or abs(ratio - hold) > _MULTIPLE_RTOL * ratio:
-            raise DesignError(
-                f"period must be a whole multiple of the control period {dt:g} s, "
-                f"got {period:g} s ({ratio:.6g} control periods)"
-            )
-        self._period, self._hold = period, hold
+        self._period, self._hold = period, hold_of(period, dt)
         self._N = count(horizon, "horizon", 1)
         self._u_max = positive_scalar(u_max, "u_max")
         self._theta_max = positive_scalar(theta_max, "theta_max")
+        self._theta_penalty = positive_scalar(theta_penalty, "theta_penalty")
         self._theta_guess = finite_scalar(theta_guess, "theta_guess")
         substeps = count(substeps, "substeps", 1)
         self._iterations = count(iterations, "iterations", 1)
@@ -345,20 +359,7 @@ class NonlinearMpc(Controller):
         self._upper[nx : nx + N] = self._theta_max
         self._lower[nx + N :] = -self._u_max
         self._upper[nx + N :] = self._u_max
-        settings = {
-            "verbose": False,
-            "rho": _RHO0,
-            "eps_abs": tolerance,
-            "eps_rel": tolerance,
-            "max_iter": max_iter,
-            "warm_starting": True,
-            "polishing": False,
-            # a fixed interval: OSQP's default 0 would adapt rho by wall time, not reproducibly
-            "adaptive_rho_interval": 25,
-            "check_termination": 5,
-        }
-        self._usable = _usable_statuses()
-        self._max_iter_status = _osqp().SolverStatus.OSQP_MAX_ITER_REACHED
+        self._max_iter_status = osqp().SolverStatus.OSQP_MAX_ITER_REACHED
         self._setup = (
             self._hessian.csc(hessian),
             np.zeros(self._nz),
@@ -366,29 +367,19 @@ class NonlinearMpc(Controller):
             np.full(self._m, -np.inf),
             np.full(self._m, np.inf),
         )
-        self._settings = settings
+        self._settings = osqp_settings(tolerance, max_iter, False)
 
     def _new_solver(self) -> None:
-        """A fresh OSQP on copies of the set-up data (OSQP works in the arrays it is given)."""
-        self._prob = _osqp().OSQP()
-        self._prob.setup(*(data.copy() for data in self._setup), **self._settings)
+        """Fresh QPs on copies of the set-up data (OSQP works in the arrays it is given)."""
+        self._qp = AngleBoundedQp(
+            *(data.copy() for data in self._setup),
+            horizon=self._N,
+            theta_max=self._theta_max,
+            theta_penalty=self._theta_penalty,
+            settings=self._settings,
+        )
 
     # -- properties ---------------------------------------------------------------------
-
-    @property
-    def period(self) -> float:
-        """The MPC's sampling period, s."""
-        return self._period
-
-    @property
-    def horizon(self) -> int:
-        """The number of moves predicted."""
-        return self._N
-
-    @property
-    def disturbance(self) -> float:
-        """The current input-disturbance estimate ``d``, V."""
-        return self._d
 
     @property
     def lqr(self) -> LqrDesign:
@@ -438,75 +429,24 @@ class NonlinearMpc(Controller):
             The state the run starts from, SI units; checked, otherwise unused.
         """
         state_vector(x0, "x0")
-        self._d = 0.0
-        self._x_prev: NDArray[np.float64] | None = None
-        self._u_sum = 0.0
-        self._countdown = 0
-        self._u_hold = 0.0
-        self._plan_x: NDArray[np.float64] | None = None
-        self._plan_u: NDArray[np.float64] | None = None
-        self._y: NDArray[np.float64] | None = None
+        self._restart(0.0)
         self._steady = np.array([self._theta_guess, 0.0])  # (theta_s, u_s): Newton's guess
         self._x_s: NDArray[np.float64] | None = None
         self._u_s = 0.0
-        self._solve_times: list[float] = []
-        self._solve_iterations: list[int] = []
-        self._limit_hits = 0
-        self._failures = 0
         self._new_solver()
 
-    def command(self, observation: Observation, r_ref: float, u_applied_prev: float) -> float:
-        """Return the voltage to hold over the coming control period, V.
+    def _state(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The absolute state: the NMPC has no linearization point."""
+        return x
 
-        Solves every ``period / dt``-th call (the first after :meth:`reset` included) and
-        returns the held first move in between.
-
-        Parameters
-        ----------
-        observation : Observation
-            Its ``state`` (SI units) is required.
-        r_ref : float
-            Ball-position reference, m (read at the solving calls).
-        u_applied_prev : float
-            Voltage applied over the control period just ended, V.
-
-        Returns
-        -------
-        float
-            The voltage, V, within ``[-u_max, u_max]``.
-
-        Raises
-        ------
-        DesignError
-            If ``observation.state`` is None or not finite, ``r_ref`` or the applied
-            voltages are not finite, or no steady state holds the ball at ``r_ref``.
-        """
-        if observation.state is None:
-            raise DesignError(
-                "NonlinearMpc needs observation.state (full-state feedback), got None"
-            )
-        if self._x_prev is not None:
-            self._u_sum += u_applied_prev
-        if self._countdown > 0:
-            self._countdown -= 1
-            return self._u_hold
-        x = state_vector(observation.state, "observation.state")
-        r_ref = finite_scalar(r_ref, "r_ref")
-        if self._x_prev is not None:
-            u_prev = finite_scalar(self._u_sum / self._hold, "the applied voltage")
-            predicted, _, B = self._F(self._x_prev, u_prev + self._d)
-            B = np.asarray(B).ravel()
-            e = x - np.asarray(predicted).ravel()
-            d = self._d + self._gain * float(B @ e) / float(B @ B)
-            if math.isfinite(d):  # not where the model has no value (the ball off the beam)
-                self._d = min(max(d, -self._u_max), self._u_max)  # no move offsets more
-        self._x_prev = x
-        self._u_sum = 0.0
-        self._countdown = self._hold - 1
-        start = time.perf_counter()
-        self._u_hold = self._solve(x, r_ref)
-        self._solve_times.append(time.perf_counter() - start)
-        return self._u_hold
+    def _update_disturbance(self, x: NDArray[np.float64], u_prev: float) -> None:
+        """``d += gain B^+ e``, ``e = x - F(x_prev, u_prev + d)``, kept within ``+-u_max``."""
+        predicted, _, B = self._F(self._x_prev, u_prev + self._d)
+        B = np.asarray(B).ravel()
+        e = x - np.asarray(predicted).ravel()
+        d = self._d + self._gain * float(B @ e) / float(B @ B)
+        if math.isfinite(d):  # not where the model has no value (the ball off the beam)
+            self._d = min(max(d, -self._u_max), self._u_max)  # no move offsets more
 
     def diagnostics(self) -> dict[str, float]:
         """Return the solver's statistics since the last reset (JSON-ready).
@@ -515,14 +455,16 @@ class NonlinearMpc(Controller):
         -------
         dict
             ``nmpc_solves`` (int), ``nmpc_iteration_limit_share`` (the fraction of QPs that
-            reached ``max_iter``) and ``nmpc_failed_solves`` (int: the QPs whose plan was
-            replaced by the previous one).
+            reached ``max_iter``), ``nmpc_softened_solves`` (int: the QPs whose hard problem
+            had no solution and whose plan is the softened problem's) and
+            ``nmpc_failed_solves`` (int: the periods where the LQR law was applied).
         """
         solves = len(self._solve_times)
-        qps = solves * self._iterations
+        qps = len(self._solve_iterations)
         return {
             "nmpc_solves": solves,
             "nmpc_iteration_limit_share": self._limit_hits / qps if qps else 0.0,
+            "nmpc_softened_solves": self._softened,
             "nmpc_failed_solves": self._failures,
         }
 
@@ -557,7 +499,13 @@ class NonlinearMpc(Controller):
         return np.concatenate([np.ones(n), stage.ravel(), np.ones(2 * N)])
 
     def _solve(self, x: NDArray[np.float64], r_ref: float) -> float:
-        """Run the SQP iterations from the measured ``x`` and return the first move, V."""
+        """Run the SQP iterations from the measured ``x`` and return the first move, V.
+
+        If an iteration has no QP solution (or no QP: the model has no value at the
+        guess), the move is the LQR law about the target from ``x``, and the plan is the
+        guess.
+        """
+        start = time.perf_counter()
         n, N = N_STATES, self._N
         x_s, u_s = self._target(r_ref)
         self._x_s, self._u_s = x_s, u_s
@@ -565,12 +513,24 @@ class NonlinearMpc(Controller):
         linear = -2.0 * np.concatenate([np.tile(stage[:n], N), self._P @ x_s, np.full(N, stage[n])])
         guess = self._shifted_plan(x, x_s, u_s)
         y = self._shifted_duals()
+        solved = True
         for _ in range(self._iterations):
-            guess, y = self._sqp_step(x, guess, y, linear)
+            step = self._sqp_step(x, guess, y, linear)
+            if step is None:
+                solved = False
+                break
+            guess, y = step
         plan_x, plan_u = guess
-        u = min(max(float(plan_u[0]), -self._u_max), self._u_max)  # finite: plans are checked
+        if solved:
+            u = float(plan_u[0])
+        else:  # feedback: the sampled LQR law from the measured state
+            self._failures += 1
+            u = u_s - float(self._design.K @ (x - x_s))
+        if not math.isfinite(u):  # far off the model's domain: no feedback has a value
+            u = 0.0
         self._plan_x, self._plan_u, self._y = plan_x, plan_u, y
-        return u
+        self._solve_times.append(time.perf_counter() - start)
+        return min(max(u, -self._u_max), self._u_max)
 
     def _sqp_step(
         self,
@@ -578,8 +538,13 @@ class NonlinearMpc(Controller):
         guess: tuple[NDArray[np.float64], NDArray[np.float64]],
         y: NDArray[np.float64],
         linear: NDArray[np.float64],
-    ) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]:
-        """One SQP step: linearize at ``guess``, solve the QP, return the new plan and duals."""
+    ) -> tuple[tuple[NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]] | None:
+        """One SQP step: linearize at ``guess``, solve the QP; the new plan and duals.
+
+        None if the QP has no solution, softened or not, or if its data are out of OSQP's
+        range (not finite, or beyond its infinity: the model off its domain), where OSQP
+        is not called.
+        """
         n, N, nx = N_STATES, self._N, self._nx
         xg, ug = guess
         ends, A, B = self._F_map(xg[:-1].T, ug[None, :] + self._d)
@@ -587,30 +552,25 @@ class NonlinearMpc(Controller):
         A = np.asarray(A).reshape(n, N, n).transpose(1, 0, 2)  # (N, 4, 4)
         B = np.asarray(B).T  # (N, 4)
         c = ends - np.einsum("kij,kj->ki", A, xg[:-1]) - B * ug[:, None]
-        if not all(np.all(np.isfinite(v)) for v in (xg, A, B, c)):
-            self._failures += 1  # a guess where the model has no value: keep it
-            return guess, y
+        Ax = self._constraints.data(self._constraint_values(A, B))
+        if not all(_in_range(v) for v in (xg, x, Ax, c)):
+            return None
         self._lower[:n] = x
         self._upper[:n] = x
         self._lower[n:nx] = -c.ravel()
         self._upper[n:nx] = -c.ravel()
-        self._prob.update(
-            q=linear,
-            Ax=self._constraints.data(self._constraint_values(A, B)),
-            l=self._lower,
-            u=self._upper,
-        )
-        self._prob.warm_start(x=np.concatenate([xg.ravel(), ug]), y=y)
-        result = self._prob.solve(raise_error=False)
+        self._qp.update(q=linear, Ax=Ax, l=self._lower, u=self._upper)
+        z0 = np.concatenate([xg.ravel(), ug])
+        result, iterations, softened = self._qp.solve(z0, y)
+        self._softened += softened
+        self._solve_iterations.append(iterations)
         info = result.info
-        self._solve_iterations.append(int(info.iter))
         if info.iter >= self._max_iter or info.status_val == self._max_iter_status:
             self._limit_hits += 1
+        if not self._qp.solved(result):
+            return None
         z = result.x
-        if info.status_val in self._usable and z is not None and np.all(np.isfinite(z)):
-            return (z[:nx].reshape(N + 1, n), z[nx:].copy()), np.array(result.y)
-        self._failures += 1
-        return guess, y
+        return (z[:nx].reshape(N + 1, n), z[nx : nx + N].copy()), np.array(result.y)
 
     def _shifted_plan(
         self, x: NDArray[np.float64], x_s: NDArray[np.float64], u_s: float
@@ -636,11 +596,4 @@ class NonlinearMpc(Controller):
 
     def _shifted_duals(self) -> NDArray[np.float64]:
         """The last solve's dual variables advanced one step (zeros appended)."""
-        y = np.zeros(self._m)
-        if self._y is None:
-            return y
-        n, N, nx = N_STATES, self._N, self._nx
-        y[: nx - n] = self._y[n:nx]
-        y[nx : nx + N - 1] = self._y[nx + 1 : nx + N]
-        y[nx + N : -1] = self._y[nx + N + 1 :]
-        return y
+        return shifted_duals(self._y, self._m, self._N)

@@ -219,7 +219,7 @@ def test_a_failed_solve_applies_the_lqr_law(monkeypatch):
     for _ in range(5):
         controller.command(Observation(state=x), 0.7, u_s)
     planned = controller.prediction[1][1]
-    monkeypatch.setattr(controller, "_usable", frozenset())  # no status counts as solved
+    monkeypatch.setattr(controller._qp, "_usable", frozenset())  # no status counts as solved
     u = controller.command(Observation(state=x), 0.7, u_s)
     assert u == pytest.approx(u_s - controller.lqr.K @ (x - x_s), abs=1e-9)
     assert abs(u - planned) > 0.1
