@@ -30,6 +30,11 @@ voltage (V), absolute values (no linearization point).
   move.
 * **Constraints** (hard): ``|u_k| <= u_max`` on every move, ``|theta_k| <= theta_max`` at
   every predicted state ``x_1 ... x_N``, at the MPC's sample instants.
+* **When the angle bound cannot be met** (a gear already past it, or turning toward it
+  too fast to stop: on a machine whose drive is weaker or stronger than the model's), the
+  QP has no solution; it is solved again with the bound softened, the linear MPC's
+  :class:`~controllers.mpc_common.AngleBoundedQp`: each predicted angle may exceed it by
+  ``e_k`` at a cost ``theta_penalty * e_k^2``. Such a QP is counted.
 * **Real-time iteration** (Diehl, Bock and Schloeder, 2005). The nonlinear program over
   ``x_0 ... x_N``, ``u_0 ... u_{N-1}`` (multiple shooting: ``x_{k+1} = F(x_k, u_k + d)``,
   ``x_0`` the measured state) is solved by sequential quadratic programming with the
@@ -45,12 +50,14 @@ voltage (V), absolute values (no linearization point).
 * **Offset-free tracking.** Each period ``e = x - F(x_prev, u_prev + d)`` (``u_prev`` the
   average voltage applied over the last period) and ``d += disturbance_gain * B^+ e``, the
   linear MPC's update on the nonlinear prediction.
-* **Failures.** A QP that OSQP does not solve, or a guess where the model has no value
-  (far off its domain: the gear over, the ball off the beam), is counted and the previous
-  plan, shifted, is kept (a plan with no value is replaced by the measured state held);
-  a QP that reaches the iteration limit is counted and used. The voltage is always
-  finite; the disturbance estimate takes no update that is not, and stays within
-  ``+-u_max`` (no move could offset more).
+* **Failures.** A period whose QP has no solution, softened or not, or whose guess is
+  where the model has no value or gives data out of OSQP's range (far off its domain:
+  the gear over, the ball off the beam; OSQP is then not called, so it prints nothing),
+  is counted and applies the sampled LQR law about the target from the measured state,
+  clipped (a feedback, where the last plan's next move would be open loop); the guess is
+  kept as the plan. A QP that reaches the iteration limit is counted and used. The
+  voltage is always finite; the disturbance estimate takes no update that is not, and
+  stays within ``+-u_max`` (no move could offset more).
 
 With ``compile=True`` the model and its Jacobian are compiled to C by CasADi's
 just-in-time compiler (needs ``cc``; about a second, once per model, period and number of

@@ -188,14 +188,39 @@ def test_the_built_in_bound_is_inside_the_failure_angle_and_the_stops(params):
     assert TRACKING.nmpc_theta_max_of(bb01) == TRACKING.stop_share * bb01.servo_range
 
 
-def test_a_lost_ball_gets_a_finite_voltage_not_an_exception(f):
-    """Far off the model's domain (here the ball read 1e200 m away, the gear over top dead
-    centre) the model has no value and the QPs fail; the NMPC counts them, keeps its
-    disturbance estimate within the voltage limit and still returns a voltage within it."""
+def test_a_lost_ball_gets_a_finite_voltage_not_an_exception(f, capfd):
+    """Far off the model's domain the QPs have no use: the ball read 1e200 m away with the
+    gear over top dead centre (the model has no value), or 1e31 m away (beyond OSQP's
+    infinity: its update refused the bounds and printed so on standard output, which
+    corrupted ``--json`` output). The NMPC does not call OSQP there, prints nothing,
+    counts the periods, keeps its disturbance estimate within the voltage limit and still
+    returns a voltage within it."""
     mpc = _mpc(f, horizon=10)
     x, u = np.array([0.0, 0.0, 0.5, 0.0]), 0.0
-    for state in [x] * 5 + [np.array([3.0, 40.0, 1e200, 15.0])] * 10:
-        u = mpc.command(Observation(state, None, None), 0.5, u)
-        assert math.isfinite(u) and abs(u) <= 4.0
-    assert mpc.diagnostics()["nmpc_failed_solves"] >= 1
-    assert abs(mpc.disturbance) <= 4.0
+    for lost in ([3.0, 40.0, 1e200, 15.0], [0.0, 0.0, 1e31, 0.0]):
+        mpc.reset(x)
+        for state in [x] * 5 + [np.array(lost)] * 10:
+            u = mpc.command(Observation(state, None, None), 0.5, u)
+            assert math.isfinite(u) and abs(u) <= 4.0
+        assert mpc.diagnostics()["nmpc_failed_solves"] == 2
+        assert abs(mpc.disturbance) <= 4.0
+    assert capfd.readouterr().out == ""
+
+
+def test_an_unreachable_bound_is_softened_and_a_failed_qp_applies_the_lqr_law(f, monkeypatch):
+    """The gear past its bound and turning away from it: the hard QP has no solution, the
+    softened one brakes at full voltage. With no QP solved (made so here) the move is the
+    sampled LQR law about the target, not the shifted plan's."""
+    mpc = _mpc(f, horizon=10, theta_max=0.3)
+    x = np.array([0.4, 5.0, 0.5, 0.0])
+    mpc.reset(x)
+    assert mpc.command(Observation(x, None, None), 0.5, 0.0) == pytest.approx(-4.0, abs=1e-4)
+    assert mpc.diagnostics()["nmpc_softened_solves"] == 1
+    assert mpc.diagnostics()["nmpc_failed_solves"] == 0
+    mpc.reset(x)  # fresh QPs
+    monkeypatch.setattr(mpc._qp, "_usable", frozenset())  # no status counts as solved
+    u = mpc.command(Observation(x, None, None), 0.5, 0.0)
+    x_s, u_s = mpc.target
+    lqr = u_s - float(mpc.lqr.K @ (x - x_s))
+    assert u == pytest.approx(min(max(lqr, -4.0), 4.0), abs=1e-12)
+    assert mpc.diagnostics()["nmpc_failed_solves"] == 1
