@@ -69,8 +69,8 @@ from controllers.mpc_common import (
     RHO0,
     AngleBoundedQp,
     HeldMpc,
+    disturbance_gain_of,
     hold_of,
-    osqp,
     osqp_settings,
     shifted_duals,
 )
@@ -80,7 +80,6 @@ from controllers.validation import (
     I_THETA,
     N_STATES,
     count,
-    finite_scalar,
     positive_scalar,
     state_vector,
 )
@@ -160,9 +159,7 @@ class LinearMpc(HeldMpc):
         self._theta_max = positive_scalar(theta_max, "theta_max")
         theta_penalty = positive_scalar(theta_penalty, "theta_penalty")
         max_iter = count(max_iter, "max_iter", 1)
-        gain = finite_scalar(disturbance_gain, "disturbance_gain")
-        if not 0.0 <= gain <= 1.0:
-            raise DesignError(f"disturbance_gain must be in [0, 1], got {gain:g}")
+        gain = disturbance_gain_of(disturbance_gain)
         tolerance = positive_scalar(tolerance, "tolerance")
         if not isinstance(polish, bool | np.bool_):
             raise DesignError(f"polish must be True or False, got {polish!r}")
@@ -197,7 +194,6 @@ class LinearMpc(HeldMpc):
         self._setup_qp(
             Qd, Nd[:, 0], float(Rd[0, 0]), theta_penalty, max_iter, tolerance, bool(polish)
         )
-        self._max_iter = max_iter
         self.reset(self._x_lin)
 
     # -- set-up -------------------------------------------------------------------------
@@ -260,7 +256,6 @@ class LinearMpc(HeldMpc):
             theta_penalty=theta_penalty,
             settings=osqp_settings(tolerance, max_iter, polish),
         )
-        self._max_iter_status = osqp().SolverStatus.OSQP_MAX_ITER_REACHED
 
     # -- properties ---------------------------------------------------------------------
 
@@ -378,8 +373,7 @@ class LinearMpc(HeldMpc):
         self._softened += softened
         self._solve_times.append(time.perf_counter() - start)
         self._solve_iterations.append(iterations)
-        info = result.info
-        if info.iter >= self._max_iter or info.status_val == self._max_iter_status:
+        if self._qp.reached_limit(result):
             self._limit_hits += 1
 
         if self._qp.solved(result):

@@ -28,6 +28,7 @@ __all__ = [
     "RHO0",
     "AngleBoundedQp",
     "HeldMpc",
+    "disturbance_gain_of",
     "hold_of",
     "osqp",
     "osqp_settings",
@@ -75,6 +76,14 @@ def osqp_settings(tolerance: float, max_iter: int, polish: bool) -> dict[str, An
         "adaptive_rho_interval": 25,
         "check_termination": 5,
     }
+
+
+def disturbance_gain_of(value: float) -> float:
+    """``value`` as the gain of a disturbance update, in [0, 1], or a one-line DesignError."""
+    gain = finite_scalar(value, "disturbance_gain")
+    if not 0.0 <= gain <= 1.0:
+        raise DesignError(f"disturbance_gain must be in [0, 1], got {gain:g}")
+    return gain
 
 
 def hold_of(period: float, dt: float) -> int:
@@ -131,6 +140,8 @@ class AngleBoundedQp:
         self._N, self._nx, self._m = N, nx, C.shape[0]
         self._theta_max = theta_max
         self._usable = usable_statuses()
+        self._max_iter = settings["max_iter"]
+        self._max_iter_status = osqp().SolverStatus.OSQP_MAX_ITER_REACHED
         self.hard = osqp().OSQP()
         self.hard.setup(H, q, C, lower, upper, **settings)
         eye_N = sp.identity(N, format="csc")
@@ -161,6 +172,11 @@ class AngleBoundedQp:
         z = result.x
         usable = result.info.status_val in self._usable
         return usable and z is not None and bool(np.all(np.isfinite(z)))
+
+    def reached_limit(self, result: Any) -> bool:
+        """Whether an OSQP result stopped at the iteration limit."""
+        info = result.info
+        return info.iter >= self._max_iter or info.status_val == self._max_iter_status
 
     def solve(
         self, z0: NDArray[np.float64] | None, y0: NDArray[np.float64], theta_offset: float = 0.0

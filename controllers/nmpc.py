@@ -83,6 +83,7 @@ from controllers.lqr import LqrDesign, design_dlqr, lqr_weights
 from controllers.mpc_common import (
     AngleBoundedQp,
     HeldMpc,
+    disturbance_gain_of,
     hold_of,
     osqp,
     osqp_settings,
@@ -292,9 +293,7 @@ class NonlinearMpc(HeldMpc):
         substeps = count(substeps, "substeps", 1)
         self._iterations = count(iterations, "iterations", 1)
         max_iter = count(max_iter, "max_iter", 1)
-        gain = finite_scalar(disturbance_gain, "disturbance_gain")
-        if not 0.0 <= gain <= 1.0:
-            raise DesignError(f"disturbance_gain must be in [0, 1], got {gain:g}")
+        gain = disturbance_gain_of(disturbance_gain)
         self._gain = gain
         tolerance = positive_scalar(tolerance, "tolerance")
         if not isinstance(compile, bool | np.bool_):
@@ -313,7 +312,6 @@ class NonlinearMpc(HeldMpc):
         _, A, B = self._F(x_lin, u_lin)
         stage = (np.tile(np.asarray(A), (self._N, 1, 1)), np.tile(np.asarray(B).T, (self._N, 1)))
         self._setup_qp(max_iter, tolerance, self._weights(x_lin, u_lin), stage)
-        self._max_iter = max_iter
         self.reset([0.0, 0.0, 0.0, 0.0])
 
     # -- set-up -------------------------------------------------------------------------
@@ -366,7 +364,6 @@ class NonlinearMpc(HeldMpc):
         self._upper[nx : nx + N] = self._theta_max
         self._lower[nx + N :] = -self._u_max
         self._upper[nx + N :] = self._u_max
-        self._max_iter_status = osqp().SolverStatus.OSQP_MAX_ITER_REACHED
         self._setup = (
             self._hessian.csc(hessian),
             np.zeros(self._nz),
@@ -571,8 +568,7 @@ class NonlinearMpc(HeldMpc):
         result, iterations, softened = self._qp.solve(z0, y)
         self._softened += softened
         self._solve_iterations.append(iterations)
-        info = result.info
-        if info.iter >= self._max_iter or info.status_val == self._max_iter_status:
+        if self._qp.reached_limit(result):
             self._limit_hits += 1
         if not self._qp.solved(result):
             return None
