@@ -11,7 +11,7 @@ import pytest
 import controllers
 
 #: Modules whose names the package does not re-export: shared input checks, the lazy loader.
-INTERNAL = {"controllers.validation", "controllers._lazy"}
+INTERNAL = {"controllers.validation", "controllers._lazy", "controllers.mpc_common"}
 MODULES = sorted(
     m.name for m in pkgutil.walk_packages(controllers.__path__, "controllers.") if not m.ispkg
 )
