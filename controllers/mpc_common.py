@@ -307,8 +307,9 @@ class HeldMpc(Controller):
         Raises
         ------
         DesignError
-            If ``observation.state`` is None or not finite, or ``r_ref`` or the applied
-            voltages are not finite.
+            If ``observation.state`` is None or not finite, ``r_ref`` or the applied
+            voltages are not finite, or (the nonlinear MPC) no steady state holds the ball
+            at ``r_ref``.
         """
         if observation.state is None:
             raise DesignError(
