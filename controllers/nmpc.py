@@ -172,8 +172,9 @@ def _in_range(values: NDArray[np.float64]) -> bool:
     """Whether QP data are finite and within the square root of OSQP's infinity.
 
     Beyond OSQP's infinity a bound is infinite to it (and an equality row's lower bound
-    then exceeds its clipped upper one); squared, as the factorization squares the
-    matrix's entries, such data would overflow. Only a model far off its domain gives them.
+    then exceeds its clipped upper one, which OSQP refuses); the factorization multiplies
+    the matrix's entries, and failed on such entries. Only a model far off its domain
+    gives them.
     """
     return bool(np.all(np.abs(values) < math.sqrt(osqp().constant("OSQP_INFTY"))))
 
