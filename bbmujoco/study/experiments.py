@@ -1,4 +1,4 @@
-"""The study's experiments E1-E18 as declarative definitions.
+"""The study's experiments E1-E18 and E20 as declarative definitions.
 
 Each :class:`~bbmujoco.study.definitions.Experiment` names what it measures, the report's
 published value for each quantity, the function that measures them on a model ("ode" or
@@ -7,13 +7,14 @@ read these definitions; the measuring functions live in :mod:`bbmujoco.study.ope
 :mod:`bbmujoco.study.closed_loop`, :mod:`bbmujoco.study.noise`, :mod:`bbmujoco.study.tracking`,
 :mod:`bbmujoco.study.robustness`, :mod:`bbmujoco.study.slip` and
 :mod:`bbmujoco.study.bb01_lab`. E1-E17 are written for the report's rig (its published
-numbers); E18 for the BB01 (:attr:`~bbmujoco.study.definitions.Experiment.rig`).
+numbers); E18 for the BB01 (:attr:`~bbmujoco.study.definitions.Experiment.rig`); E20
+(:mod:`bbmujoco.study.control_families`) for the report's rig, on MuJoCo only.
 """
 
 from __future__ import annotations
 
 from bbmujoco.analysis.design import FINAL_Q
-from bbmujoco.study import bb01_lab, robustness, slip
+from bbmujoco.study import bb01_lab, control_families, robustness, slip
 from bbmujoco.study import figures as fig
 from bbmujoco.study.closed_loop import (
     kalman_estimate_errors,
@@ -404,6 +405,30 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         figures=fig.bb01_lab,
         notes=bb01_lab.verdict,
         rig=bb01_lab.RIG,
+    ),
+    Experiment(
+        id="E20",
+        title="Linear, nonlinear and learned control against the oracle",
+        published_figure="none: beyond the report",
+        description=(
+            "Every built-in controller on the true state, by family: linear or linearized "
+            "(the report's LQR, tvlqr, scheduled, mpc), nonlinear (hauser, Hauser's "
+            "approximate input-output linearization; nmpc, nonlinear MPC by real-time "
+            "iterations) and learned (ars, a linear policy on the sensors trained by "
+            "Augmented Random Search on drawn machines), on the benchmark's 0.2 → 0.8 m step, "
+            "its square wave and the hidden trajectory of seed 20 (20 s in a quick study, "
+            "90 s in a full one), under the 4 V limit, scored as `bbmujoco score` scores them. "
+            "The oracle (IPOPT on the machine's Lagrangian, knowing the whole reference) "
+            "bounds each case: J / J_oracle says how far each controller is from the best "
+            "any could do. The learning curve is the shipped policy's record of its training, "
+            "with the LQR's J on the suite (and, in a full study, the oracle's) as lines; the "
+            "video shows the best of each family on the step. MuJoCo only: the learned policy "
+            "and the oracle are MuJoCo's."
+        ),
+        quantities=control_families.quantities(),
+        measure=control_families.control_families,
+        figures=control_families.figures,
+        compare=control_families.comparison,
     ),
 )
 
