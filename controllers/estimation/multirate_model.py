@@ -166,9 +166,15 @@ def correct_covariance(
     P_post : ndarray, shape (n, n)
         Posterior error covariance.
     """
-    R = np.diag(variances)
+    return _correct(P, H, np.diag(variances), np.eye(len(P)))
+
+
+def _correct(
+    P: NDArray[np.float64], H: NDArray[np.float64], R: NDArray[np.float64], eye: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`correct_covariance` on the readings' covariance ``R`` and the identity, built."""
     G = np.linalg.solve(H @ P @ H.T + R, H @ P).T
-    I_GH = np.eye(len(P)) - G @ H
+    I_GH = eye - G @ H
     P_post = I_GH @ P @ I_GH.T + G @ R @ G.T
     return G, 0.5 * (P_post + P_post.T)
 
@@ -245,13 +251,18 @@ def periodic_kalman_gains(
     gains = np.zeros((N, n, 2))
     P_prior = np.zeros((N, n, n))
     P_post = np.zeros((N, n, n))
+    # each phase's readings (rows, H, R) and the identity built once, not every period
+    eye = np.eye(n)
+    readings = []
+    for phase in range(N):
+        rows = reading_rows(True, phase == 0)
+        readings.append((rows, model.H[rows], np.diag(model.variances[rows])))
     P = np.eye(n)
     for _ in range(max_cycles):
         start = P
-        for phase in range(N):
-            rows = reading_rows(True, phase == 0)
+        for phase, (rows, H, R) in enumerate(readings):
             P_prior[phase] = P
-            gain, P_post[phase] = correct_covariance(P, model.H[rows], model.variances[rows])
+            gain, P_post[phase] = _correct(P, H, R, eye)
             gains[phase][:, rows] = gain
             P = predict_covariance(model, P_post[phase])
         if np.max(np.abs(P - start)) <= rtol * np.max(np.abs(P)):
