@@ -15,6 +15,7 @@ from bbmujoco.analysis import parameter_study
 from bbmujoco.analysis.design import design
 from bbmujoco.analysis.uncertainty import HOLLOW, SOLID, Bounds, Uncertainty
 from bbmujoco.errors import UserError
+from bbmujoco.machine.params import load_params
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.perturbed import PerturbedInput
 from bbmujoco.study.definitions import Outcome
@@ -166,6 +167,14 @@ def test_a_draw_depends_on_its_seed_and_index_only(params):
     for q, h in zip(draws, hollow, strict=True):
         share = HOLLOW if h else SOLID
         assert q.ball_inertia == pytest.approx(share * q.ball_mass * q.ball_radius**2)
+
+
+def test_the_gearbox_efficiency_range_scales_with_the_rigs_nominal():
+    # the report's 0.4-0.8 is for its 0.60; the BB01's 0.9 draws 0.6-1.0 (at most 1)
+    u, bb01 = Uncertainty(), load_params(rig="bb01")
+    u.check(bb01)
+    eta = np.array([u.draw(bb01, 0, i).gearbox_efficiency for i in range(200)])
+    assert 0.6 <= eta.min() < 0.65 and 0.95 < eta.max() <= 1.0
 
 
 @pytest.mark.parametrize(
