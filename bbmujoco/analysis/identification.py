@@ -203,7 +203,7 @@ class Fit:
     windows : int
         Windows fitted.
     evaluations : int
-        Residual evaluations (simulations of every window).
+        Evaluations of a machine: its filter and the simulations of every window.
     outliers : int
         Ball readings left out as outliers (:func:`without_outliers`).
     """
@@ -339,13 +339,18 @@ def fit(
     coordinates = Coordinates.of(start, names)
     bounds = coordinates.bounds()
     evaluations = 0
+    seen_before: dict[BallBeamParams, NDArray[np.float64]] = {}
 
     def errors(p: BallBeamParams) -> NDArray[np.float64]:
-        return simulate_windows(p, log, w, estimate_states(log, p)[w.starts]) - seen
+        # the start, where least_squares begins, and the solution, where it ends and the
+        # intervals start, are each asked for more than once: simulated once
+        nonlocal evaluations
+        if p not in seen_before:
+            evaluations += 1
+            seen_before[p] = simulate_windows(p, log, w, estimate_states(log, p)[w.starts]) - seen
+        return seen_before[p]
 
     def residuals(z: NDArray[np.float64], scale: NDArray[np.float64]) -> NDArray[np.float64]:
-        nonlocal evaluations
-        evaluations += 1
         try:
             e = np.where(mask, errors(coordinates.machine(start, z)) / scale, 0.0)
         except UserError:  # a step out of the valid machines: as bad as a divergence

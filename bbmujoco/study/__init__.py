@@ -1,1 +1,1 @@
-"""The study: the experiments E1-E18, their figures and the report that ``reproduce`` writes."""
+"""The study: the experiments E1-E19, their figures and the report that ``reproduce`` writes."""

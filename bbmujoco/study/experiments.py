@@ -1,4 +1,4 @@
-"""The study's experiments E1-E18 as declarative definitions.
+"""The study's experiments E1-E19 as declarative definitions.
 
 Each :class:`~bbmujoco.study.definitions.Experiment` names what it measures, the report's
 published value for each quantity, the function that measures them on a model ("ode" or
@@ -6,14 +6,15 @@ published value for each quantity, the function that measures them on a model ("
 read these definitions; the measuring functions live in :mod:`bbmujoco.study.open_loop`,
 :mod:`bbmujoco.study.closed_loop`, :mod:`bbmujoco.study.noise`, :mod:`bbmujoco.study.tracking`,
 :mod:`bbmujoco.study.robustness`, :mod:`bbmujoco.study.slip` and
-:mod:`bbmujoco.study.bb01_lab`. E1-E17 are written for the report's rig (its published
-numbers); E18 for the BB01 (:attr:`~bbmujoco.study.definitions.Experiment.rig`).
+:mod:`bbmujoco.study.bb01_lab` and :mod:`bbmujoco.study.identification`. E1-E17 and E19
+are written for the report's rig (its published numbers); E18 for the BB01
+(:attr:`~bbmujoco.study.definitions.Experiment.rig`).
 """
 
 from __future__ import annotations
 
 from bbmujoco.analysis.design import FINAL_Q
-from bbmujoco.study import bb01_lab, robustness, slip
+from bbmujoco.study import bb01_lab, identification, robustness, slip
 from bbmujoco.study import figures as fig
 from bbmujoco.study.closed_loop import (
     kalman_estimate_errors,
@@ -404,6 +405,25 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         figures=fig.bb01_lab,
         notes=bb01_lab.verdict,
         rig=bb01_lab.RIG,
+    ),
+    Experiment(
+        id="E19",
+        title="Identification round trip: fit a machine that is not the nominal one, use the fit",
+        published_figure="none: the issue's must-show",
+        description=(
+            "The report's rig with the torque constant ×1.2, the speed constant ×0.85, the "
+            "ball mass ×1.25 and the beam inertia ×0.8 logs `excite` (the ultrasonic sensor, "
+            "1 % motor noise): 60 s to fit (seed 1) and 30 s held out (seed 2). `identify`'s "
+            "fit of the four (prediction error through the Kalman filter, from the nominal "
+            "parameters; docs/identification.md) gives each value's error and 95 % interval; "
+            "the fitted model predicts the held-out log's ball 0.5 s ahead (`validate`, beside "
+            "the nominal model and a constant-velocity guess); an LQG designed on the fit and "
+            "one designed on the truth run the benchmark's suite on the true machine. A quick "
+            "study logs 20 s and 10 s and runs two of the suite's cases. MuJoCo only."
+        ),
+        quantities=identification.quantities(),
+        measure=identification.identification_round_trip,
+        figures=identification.figure,
     ),
 )
 

@@ -12,6 +12,7 @@ beside one designed on the true parameters.
 from __future__ import annotations
 
 import math
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +27,9 @@ from bbmujoco.analysis.metrics import run_metrics
 from bbmujoco.analysis.rig_log import RigLog, read_log
 from bbmujoco.analysis.validation import Validation, validate
 from bbmujoco.machine.params import BallBeamParams
+from bbmujoco.rendering.plots import bar_figure
 from bbmujoco.simulation.mujoco_plant import MujocoPlant
+from bbmujoco.study.definitions import Outcome, Quantity
 
 #: The true machine: these parameters of the report's, times these factors.
 TRUTH_FACTORS = {
@@ -83,19 +86,31 @@ def _log(truth: BallBeamParams, duration: float, seed: int, folder: Path, name: 
     return read_log(write_csv(run, folder / f"{name}.csv"), truth)
 
 
-def suite_score(designed_on: BallBeamParams, truth: BallBeamParams) -> float:
-    """Mean J over the benchmark's suite on ``truth`` of the LQG designed on ``designed_on``."""
+def suite_score(
+    designed_on: BallBeamParams, truth: BallBeamParams, cases: tuple[str, ...] | None = None
+) -> float:
+    """Mean J on ``truth`` of the LQG designed on ``designed_on``: the suite, or its ``cases``."""
     loop = design(MujocoPlant(designed_on), designed_on.beam_length / 2.0, FINAL_Q, FINAL_RHO)
     plant = MujocoPlant(truth)
-    return float(np.mean([run_metrics(run_on(c, plant, loop.lqg(designed_on))).J for c in SUITE]))
+    chosen = [c for c in SUITE if cases is None or c.name in cases]
+    return float(np.mean([run_metrics(run_on(c, plant, loop.lqg(designed_on))).J for c in chosen]))
 
 
-def round_trip(folder: Path, nominal: BallBeamParams | None = None) -> RoundTrip:
-    """Run the round trip, writing its logs and figure in ``folder``."""
+def round_trip(
+    folder: Path,
+    nominal: BallBeamParams | None = None,
+    durations: tuple[float, float] = (FIT_DURATION, HELD_OUT_DURATION),
+    cases: tuple[str, ...] | None = None,
+) -> RoundTrip:
+    """Run the round trip, writing its logs and figure in ``folder``.
+
+    ``durations``: of the fitted and the held-out log, s (the issue's 60 s and 30 s);
+    ``cases``: the benchmark's cases the two LQGs run (default: the whole suite).
+    """
     nominal = nominal or BallBeamParams()
     truth = nominal.replace(**{n: getattr(nominal, n) * f for n, f in TRUTH_FACTORS.items()})
-    log = _log(truth, FIT_DURATION, FIT_SEED, folder, "fit")
-    held = _log(truth, HELD_OUT_DURATION, HELD_OUT_SEED, folder, "held-out")
+    log = _log(truth, durations[0], FIT_SEED, folder, "fit")
+    held = _log(truth, durations[1], HELD_OUT_SEED, folder, "held-out")
     result = fit(log, nominal, DEFAULT_FIT["report"])
     errors = {n: v / getattr(truth, n) - 1.0 for n, v in result.overrides().items()}
     return RoundTrip(
@@ -104,7 +119,77 @@ def round_trip(folder: Path, nominal: BallBeamParams | None = None) -> RoundTrip
         result=result,
         errors=errors,
         held_out=validate(held, result.params, nominal, HORIZON),
-        J_fitted=suite_score(result.params, truth),
-        J_true=suite_score(truth, truth),
+        J_fitted=suite_score(result.params, truth, cases),
+        J_true=suite_score(truth, truth, cases),
         figure=fit_figure(log, nominal, result, folder / "identification.png"),
     )
+
+
+#: A quick study's round trip: shorter logs, s, and two of the benchmark's cases.
+QUICK_DURATIONS = (20.0, 10.0)
+QUICK_CASES = ("step-0.2-0.8", "square")
+
+
+def identification_round_trip(p: BallBeamParams, model: str, quick: bool) -> Outcome:
+    """E19 on MuJoCo (the fit simulates the MuJoCo machine; nothing on the ODE model).
+
+    Values: ``err_{name}`` (fitted over true, minus 1, %) and ``width_{name}`` (the 95 %
+    interval's high over low) of each parameter fitted; ``rms_{model}_mm`` of the held-out
+    log at :data:`HORIZON` for the fitted, nominal and constant-velocity models;
+    ``J_fitted``, ``J_true`` and ``J_ratio_pct``; ``evaluations``. ``quick``: the logs of
+    :data:`QUICK_DURATIONS` and the benchmark's :data:`QUICK_CASES` (else the issue's 60 s
+    and 30 s and the whole suite).
+    """
+    if model != "mujoco":
+        return Outcome(values={})
+    with tempfile.TemporaryDirectory() as folder:
+        trip = round_trip(
+            Path(folder),
+            p,
+            QUICK_DURATIONS if quick else (FIT_DURATION, HELD_OUT_DURATION),
+            QUICK_CASES if quick else None,
+        )
+    r = trip.result
+    values = {f"err_{n}": 100.0 * e for n, e in trip.errors.items()}
+    values.update({f"width_{n}": h / lo for n, lo, h in zip(r.names, r.low, r.high, strict=True)})
+    held = trip.held_out
+    values.update(
+        rms_fitted_mm=1e3 * held.rms_model,
+        rms_nominal_mm=1e3 * held.rms_nominal,
+        rms_guess_mm=1e3 * held.rms_constant_velocity,
+        J_fitted=trip.J_fitted,
+        J_true=trip.J_true,
+        J_ratio_pct=100.0 * (trip.J_fitted / trip.J_true - 1.0),
+        evaluations=float(r.evaluations),
+    )
+    return Outcome(values=values)
+
+
+def quantities() -> tuple[Quantity, ...]:
+    """E19's rows: each fitted value's error and interval, the held-out log, the LQGs."""
+    held = f"held-out r at {HORIZON:g} s, mm RMS"
+    return (
+        *(Quantity(f"err_{n}", f"{n}: fitted / true - 1, %", "±5 (issue)") for n in TRUTH_FACTORS),
+        *(Quantity(f"width_{n}", f"{n}: 95 % interval, high / low", "—") for n in TRUTH_FACTORS),
+        Quantity("rms_fitted_mm", f"{held}, fitted model", "< 5 (issue)"),
+        Quantity("rms_nominal_mm", f"{held}, nominal model", "—"),
+        Quantity("rms_guess_mm", f"{held}, constant velocity", "—"),
+        Quantity("J_fitted", "benchmark J on the truth, LQG designed on the fit", "—"),
+        Quantity("J_true", "benchmark J on the truth, LQG designed on the truth", "—"),
+        Quantity("J_ratio_pct", "J fitted / J true - 1, %", "±5 (issue)"),
+        Quantity("evaluations", "the fit's residual evaluations", "—"),
+    )
+
+
+def figure(outcomes: dict[str, Outcome], folder: Path, exp_id: str) -> list[Path]:
+    """E19: each fitted value's error against the truth, %, MuJoCo."""
+    v = outcomes["mujoco"].values
+    return [
+        bar_figure(
+            list(TRUTH_FACTORS),
+            {"fitted / true - 1": [v[f"err_{n}"] for n in TRUTH_FACTORS]},
+            "%",
+            f"{exp_id}: the identification round trip (MuJoCo)",
+            folder / f"{exp_id}.png",
+        )
+    ]
