@@ -6,9 +6,9 @@ published value for each quantity, the function that measures them on a model ("
 read these definitions; the measuring functions live in :mod:`bbmujoco.study.open_loop`,
 :mod:`bbmujoco.study.closed_loop`, :mod:`bbmujoco.study.noise`, :mod:`bbmujoco.study.tracking`,
 :mod:`bbmujoco.study.robustness`, :mod:`bbmujoco.study.slip` and
-:mod:`bbmujoco.study.bb01_lab` and :mod:`bbmujoco.study.identification`. E1-E17 and E19
-are written for the report's rig (its published numbers); E18 for the BB01
-(:attr:`~bbmujoco.study.definitions.Experiment.rig`).
+:mod:`bbmujoco.study.bb01_lab` and :mod:`bbmujoco.study.identification`. E18 is written
+for the BB01 (:attr:`~bbmujoco.study.definitions.Experiment.rig`), the others for the
+report's rig (its published numbers).
 """
 
 from __future__ import annotations
