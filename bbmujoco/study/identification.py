@@ -1,4 +1,4 @@
-"""The identification round trip: log a machine that is not the nominal one, fit it, use it.
+"""E19, the identification round trip: log a machine that is not the nominal one, fit it, use it.
 
 A machine whose torque constant, speed constant, ball mass and beam inertia differ from the
 report's (:data:`TRUTH_FACTORS`) logs :data:`FIT_DURATION` s of ``excite`` with the real
@@ -177,7 +177,7 @@ def quantities() -> tuple[Quantity, ...]:
         Quantity("J_fitted", "benchmark J on the truth, LQG designed on the fit", "—"),
         Quantity("J_true", "benchmark J on the truth, LQG designed on the truth", "—"),
         Quantity("J_ratio_pct", "J fitted / J true - 1, %", "±5 (issue)"),
-        Quantity("evaluations", "the fit's residual evaluations", "—"),
+        Quantity("evaluations", "the fit's evaluations (machines simulated)", "—"),
     )
 
 
