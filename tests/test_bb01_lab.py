@@ -129,7 +129,7 @@ def test_the_study_plans_its_experiments_per_rig():
     assert machines["E18"] == BB01 and machines["E1"] == BallBeamParams()
     bb01, skipped = study_plan(BB01, "bb01")
     assert [e.id for e, _ in bb01] == ["E18"]
-    assert [e.id for e in skipped] == [f"E{k}" for k in range(1, 18)]
+    assert [e.id for e in skipped] == [*(f"E{k}" for k in range(1, 18)), "E19"]
 
 
 @pytest.mark.slow
