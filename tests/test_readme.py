@@ -2,8 +2,11 @@
 
 Long commands run on their quick settings (the flags appended below take precedence), and the
 quick study the README shows is the one the end-to-end tests share (the same command, run once).
+The ``bbmujoco`` commands run in this process, in the test's folder (``cli_runner``); the
+``python -m bbmujoco`` one in a real process.
 """
 
+import contextlib
 import re
 import shlex
 import shutil
@@ -12,6 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import run_in_process
 from conftest import QUICK_STUDY
 
 README = Path(__file__).resolve().parent.parent / "README.md"
@@ -44,14 +48,16 @@ def test_the_readme_commands_run(tmp_path, quick_study):
             assert tuple(words[1:]) == QUICK_STUDY  # the shared study ran this very command
             shutil.copytree(quick_study / "runs" / "study", tmp_path / "runs" / "study")
             continue
-        if words[0] == ".venv/bin/bbmujoco":
+        if words[0] == ".venv/bin/bbmujoco":  # in this process: no interpreter start each
             quick = QUICK.get(words[1], [])
             if words[1] == "animate" or "--video" in words:
                 quick = QUICK_VIDEO
-            words = [sys.executable, "-m", "bbmujoco", *words[1:], *quick]
-        elif words[0] == ".venv/bin/python":
+            with contextlib.chdir(tmp_path):
+                res = run_in_process(*words[1:], *quick)
+        else:  # python -m bbmujoco: a real process, as the README runs it
+            assert words[0] == ".venv/bin/python", command
             words = [sys.executable, *words[1:]]
-        res = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, timeout=600)
+            res = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, timeout=600)
         assert res.returncode == 0, f"{command}: {res.stderr[-500:]}"
     assert (tmp_path / "runs" / "study" / "report.md").is_file()
     assert (tmp_path / "runs" / "lqg.mp4").stat().st_size > 10_000

@@ -1,20 +1,21 @@
-"""The study's experiments E1-E18 and E20 as declarative definitions.
+"""The study's experiments E1-E20 as declarative definitions.
 
 Each :class:`~bbmujoco.study.definitions.Experiment` names what it measures, the report's
 published value for each quantity, the function that measures them on a model ("ode" or
 "mujoco") and the builder of its figures. The report, the tests and the command line all
 read these definitions; the measuring functions live in :mod:`bbmujoco.study.open_loop`,
 :mod:`bbmujoco.study.closed_loop`, :mod:`bbmujoco.study.noise`, :mod:`bbmujoco.study.tracking`,
-:mod:`bbmujoco.study.robustness`, :mod:`bbmujoco.study.slip` and
-:mod:`bbmujoco.study.bb01_lab`. E1-E17 are written for the report's rig (its published
-numbers); E18 for the BB01 (:attr:`~bbmujoco.study.definitions.Experiment.rig`); E20
-(:mod:`bbmujoco.study.control_families`) for the report's rig, on MuJoCo only.
+:mod:`bbmujoco.study.robustness`, :mod:`bbmujoco.study.slip`,
+:mod:`bbmujoco.study.bb01_lab`, :mod:`bbmujoco.study.identification` and
+:mod:`bbmujoco.study.control_families`. E18 is written for the BB01
+(:attr:`~bbmujoco.study.definitions.Experiment.rig`), the others for the report's rig
+(its published numbers); E19 and E20 run on MuJoCo only.
 """
 
 from __future__ import annotations
 
 from bbmujoco.analysis.design import FINAL_Q
-from bbmujoco.study import bb01_lab, control_families, robustness, slip
+from bbmujoco.study import bb01_lab, control_families, identification, robustness, slip
 from bbmujoco.study import figures as fig
 from bbmujoco.study.closed_loop import (
     kalman_estimate_errors,
@@ -407,6 +408,25 @@ EXPERIMENTS: tuple[Experiment, ...] = (
         rig=bb01_lab.RIG,
     ),
     Experiment(
+        id="E19",
+        title="Identification round trip: fit a machine that is not the nominal one, use the fit",
+        published_figure="none: the issue's must-show",
+        description=(
+            "The report's rig with the torque constant ×1.2, the speed constant ×0.85, the "
+            "ball mass ×1.25 and the beam inertia ×0.8 logs `excite` (the ultrasonic sensor, "
+            "1 % motor noise): 60 s to fit (seed 1) and 30 s held out (seed 2). `identify`'s "
+            "fit of the four (prediction error through the Kalman filter, from the nominal "
+            "parameters; docs/identification.md) gives each value's error and 95 % interval; "
+            "the fitted model predicts the held-out log's ball 0.5 s ahead (`validate`, beside "
+            "the nominal model and a constant-velocity guess); an LQG designed on the fit and "
+            "one designed on the truth run the benchmark's suite on the true machine. A quick "
+            "study logs 20 s and 10 s and runs two of the suite's cases. MuJoCo only."
+        ),
+        quantities=identification.quantities(),
+        measure=identification.identification_round_trip,
+        figures=identification.figure,
+    ),
+    Experiment(
         id="E20",
         title="Linear, nonlinear and learned control against the oracle",
         published_figure="none: beyond the report",
@@ -416,8 +436,9 @@ EXPERIMENTS: tuple[Experiment, ...] = (
             "approximate input-output linearization; nmpc, nonlinear MPC by real-time "
             "iterations) and learned (ars, a linear policy on the sensors trained by "
             "Augmented Random Search on drawn machines), on the benchmark's 0.2 → 0.8 m step, "
-            "its square wave and the hidden trajectory of seed 20 (20 s in a quick study, "
-            "90 s in a full one), under the 4 V limit, scored as `bbmujoco score` scores them. "
+            "its square wave and the hidden trajectory of seed 20, 90 s, under the 4 V limit, "
+            "scored as `bbmujoco score` scores them (a quick study: the step and 10 s of the "
+            "hidden trajectory, and no oracle). "
             "The oracle (IPOPT on the machine's Lagrangian, knowing the whole reference) "
             "bounds each case: J / J_oracle says how far each controller is from the best "
             "any could do. The learning curve is the shipped policy's record of its training, "
