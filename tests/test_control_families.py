@@ -1,4 +1,7 @@
-"""E20: every built-in controller by family, against the oracle (docs/experiments.md#e20)."""
+"""E20: every built-in controller by family, against the oracle.
+
+docs/experiments.md#e20-linear-nonlinear-and-learned-control-against-the-oracle
+"""
 
 import pytest
 
