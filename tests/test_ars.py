@@ -18,6 +18,7 @@ from bbmujoco.learning.policy import (
     LinearPolicy,
     for_machine,
     shipped,
+    voltages,
 )
 from bbmujoco.learning.rollout import make_env, rollout
 from bbmujoco.machine.params import load_params
@@ -168,3 +169,19 @@ def test_the_shipped_iterate_is_the_best_bounded_one_on_the_curve():
     training = ars.train("report", 3, settings, evaluate=lambda policy: next(scores))
     assert training.policy.meta["iteration"] == 2  # bounded, and below the other bounded one
     assert [point[0] for point in training.curve] == [0, 1, 2] and len(training.digests) == 2
+
+
+def test_the_warm_start_is_the_lqr_on_the_features():
+    """Iterate 0 of a warm-started training applies the built-in lqr's law to the features:
+    the normalization rescales the gains, not the voltages; a cold start is zero."""
+    settings = ars.ArsSettings(iterations=1, directions=1, episodes=1, top=1, periods=20)
+    warm = ars.train("report", 0, settings, until=0).policy
+    cold_settings = ars.ArsSettings(**{**vars(settings), "warm_start": False})
+    cold = ars.train("report", 0, cold_settings, until=0).policy
+    lqr = catalog.build("lqr", make_plant("mujoco", load_params(None, rig="report")), "true")
+    z = np.array([[0.05, -0.3, 0.1, 0.2, 0.1, 1.0]])  # theta, rate, r - r_ref, rate, ref, 1
+    x = np.array([0.05, -0.3, 0.6 + 0.1, 0.2])
+    u = voltages(warm.gains, z, warm.scale(), warm.rated_voltage)[0]
+    assert u == pytest.approx(lqr.voltage(x, 0.6), rel=1e-12)
+    assert not np.all(warm.std == 1.0)  # seeded by the warm start's episodes
+    assert cold.gains.tolist() == [0.0] * F and cold.std.tolist() == [1.0] * F

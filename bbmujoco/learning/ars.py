@@ -57,6 +57,10 @@ class ArsSettings:
         Control periods per episode.
     eval_every : int
         Iterations between two points of the learning curve (0: none).
+    warm_start : bool
+        Start from the built-in ``lqr``'s gains written on the features
+        (:func:`lqr_gains`), the features' statistics seeded by its own episodes; False:
+        from zero gains and no statistics.
     """
 
     iterations: int = 25
@@ -68,6 +72,7 @@ class ArsSettings:
     noise: float = 0.03
     periods: int = 800
     eval_every: int = 5
+    warm_start: bool = True
 
 
 @dataclass
@@ -186,6 +191,17 @@ def train(
     gains = np.zeros(n)
     stats = RunningStats(n)
     result = Training(policy=_policy(env, gains, stats.std(), s))
+    if s.warm_start:
+        raw = lqr_gains(rig) / env.voltage_scale  # per raw feature, a fraction of V_rated
+        seeds = rng.integers(2**31, size=s.episodes).tolist()
+        ones = np.ones(n)
+        warm = run_episodes(
+            rig, seeds, np.tile(raw, (len(seeds), 1)), ones, s.periods, jobs, scheduler
+        )
+        stats.add(warm)
+        result.env_steps += physics_steps(warm, env)
+        std = stats.std()
+        gains = raw * np.where(std < MIN_STD, 1.0, std)  # the same law on normalized features
     spent = 0.0
     shipped: tuple[bool, float] | None = None  # the shipped iterate's rank: (unbounded, J)
     for it in range(s.iterations + 1):
@@ -229,6 +245,21 @@ def train(
         result.policy.meta["iteration"] = s.iterations
     result.wall_time = spent
     return result
+
+
+def lqr_gains(rig: str) -> NDArray[np.float64]:
+    """The built-in ``lqr`` of ``rig``'s machine written on the raw features, V per unit.
+
+    ``u = u0 - K (x - [0, 0, r_ref, 0])`` with the encoder's difference for θ̇, the last
+    ball reading's error for r - r_ref and its rate between readings for ṙ, and u0 on the
+    bias: ``[-K_θ, -K_θ̇, -K_r, -K_ṙ, 0, u0]``.
+    """
+    from bbmujoco.analysis import catalog
+    from bbmujoco.machine.params import load_params
+    from bbmujoco.simulation.models import make_plant
+
+    lqr = catalog.build("lqr", make_plant("mujoco", load_params(None, rig=rig)), "true")
+    return np.concatenate([-lqr.K, [0.0, lqr.u0]])
 
 
 def save(training: Training, rig: str, seed: int, path) -> None:
