@@ -15,8 +15,9 @@ from bbmujoco.progress import progress_bar
 
 DESCRIPTION = """\
 Train a policy by Augmented Random Search (Mania, Guy and Recht 2018, V2-t: a linear policy
-on the sensors' readings with a short history, normalized by their running mean and standard
-deviation, the top directions, the step over the rewards' standard deviation) on the
+on the sensors' readings with a short history, normalized by their running standard
+deviation, the top directions, the step over the rewards' standard deviation; warm-started
+from the built-in lqr's gains written on those readings) on the
 Gymnasium environment with a machine drawn at every episode (randomize=True). The episodes
 of an iteration run in lock step on mujoco.batch; --jobs or --scheduler splits them over
 workers, which changes nothing in the result: a seed gives the same policy bit for bit.
