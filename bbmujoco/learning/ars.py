@@ -63,7 +63,7 @@ class ArsSettings:
         from zero gains and no statistics.
     """
 
-    iterations: int = 25
+    iterations: int = 6
     directions: int = 8
     episodes: int = 4
     top: int = 4
@@ -71,7 +71,7 @@ class ArsSettings:
     final_step: float = 0.01
     noise: float = 0.03
     periods: int = 800
-    eval_every: int = 5
+    eval_every: int = 3
     warm_start: bool = True
 
 
