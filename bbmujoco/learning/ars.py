@@ -67,11 +67,11 @@ class ArsSettings:
     directions: int = 8
     episodes: int = 4
     top: int = 4
-    step: float = 0.05
-    final_step: float = 0.01
-    noise: float = 0.03
+    step: float = 0.01
+    final_step: float = 0.005
+    noise: float = 0.01
     periods: int = 800
-    eval_every: int = 3
+    eval_every: int = 2
     warm_start: bool = True
 
 
