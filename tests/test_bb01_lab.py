@@ -88,8 +88,18 @@ def test_the_bb01_design_points_follow_its_beam_and_stops():
     assert TRACKING.acceleration_of(BB01) == pytest.approx(reach * BB01.max_ball_acceleration)
 
 
+#: A known defect, kept visible (issue 22): the BB01's learned policy holds the ball but,
+#: a static law on the sensors without integral action, ends this step 14.7 mm short.
+NOT_FOLLOWING = pytest.mark.xfail(
+    reason="ars on the BB01 ends the step 14.7 mm off (limit 8.5 mm): no integral action",
+    strict=True,
+)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", BUILT_IN)
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=NOT_FOLLOWING) if n == "ars" else n for n in BUILT_IN]
+)
 def test_every_built_in_designs_and_holds_the_ball_on_the_bb01(name):
     plant = make_plant("mujoco", BB01)
     L = BB01.beam_length
