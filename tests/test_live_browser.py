@@ -56,7 +56,12 @@ def start_server(*args: str) -> tuple[subprocess.Popen, str, int]:
 def stop_server(proc: subprocess.Popen) -> tuple[str, str]:
     """Ctrl-C the server as a user would; its stdout and stderr."""
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # fail, but leave no server behind
+        proc.kill()
+        out, err = proc.communicate()
+        raise AssertionError(f"live did not stop within 60 s of Ctrl-C: {err[-2000:]}") from None
     assert proc.returncode == 0, err[-2000:]
     return out, err
 
