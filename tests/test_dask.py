@@ -193,8 +193,9 @@ def test_the_study_measurements_on_dask_are_the_local_pool_bit_for_bit(scheduler
 
 @pytest.mark.slow
 def test_ctrl_c_on_dask_keeps_the_draws_finished_so_far(scheduler, tmp_path, params):
-    meta, z = interrupted_montecarlo(tmp_path / "mc.npz", 30, 2, "--scheduler", scheduler)
+    # far more draws than can finish before the Ctrl-C lands (a draw takes about 0.1 s)
+    meta, z = interrupted_montecarlo(tmp_path / "mc.npz", 1000, 2, "--scheduler", scheduler)
     finished, settle = meta["finished"], z["lqr_settle"]
-    assert 2 <= finished < 30 and settle.shape == (finished,)
+    assert 2 <= finished < 1000 and settle.shape == (finished,)
     again = monte_carlo(["lqr"], params, finished, seed=2, jobs=1)
     np.testing.assert_array_equal(settle, again.column("lqr", "settle"))

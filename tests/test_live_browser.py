@@ -53,15 +53,22 @@ def start_server(*args: str) -> tuple[subprocess.Popen, str, int]:
     return proc, found.group(1), int(found.group(2))
 
 
+#: How long a Ctrl-C'd server may take to stop, s (it stops in about 1 s alone; in a full
+#: parallel run two took over 60 s, not yet explained: issue 23's note).
+STOP_WAIT = 180
+
+
 def stop_server(proc: subprocess.Popen) -> tuple[str, str]:
     """Ctrl-C the server as a user would; its stdout and stderr."""
     proc.send_signal(signal.SIGINT)
     try:
-        out, err = proc.communicate(timeout=60)
+        out, err = proc.communicate(timeout=STOP_WAIT)
     except subprocess.TimeoutExpired:  # fail, but leave no server behind
         proc.kill()
         out, err = proc.communicate()
-        raise AssertionError(f"live did not stop within 60 s of Ctrl-C: {err[-2000:]}") from None
+        raise AssertionError(
+            f"live did not stop within {STOP_WAIT} s of Ctrl-C: {err[-2000:]}"
+        ) from None
     assert proc.returncode == 0, err[-2000:]
     return out, err
 

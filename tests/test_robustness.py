@@ -212,10 +212,11 @@ def test_the_parameter_study_is_bit_identical_at_any_process_count(params):
 
 @pytest.mark.slow
 def test_ctrl_c_keeps_the_draws_finished_so_far(tmp_path, params):
-    meta, z = interrupted_montecarlo(tmp_path / "mc.npz", 40, 3, "--jobs", "2")
+    # far more draws than can finish before the Ctrl-C lands (a draw takes about 0.1 s)
+    meta, z = interrupted_montecarlo(tmp_path / "mc.npz", 1000, 3, "--jobs", "2")
     stable, settle = z["lqr_stable"], z["lqr_settle"]
     finished = meta["finished"]
-    assert 3 <= finished < 40 and meta["requested"] == 40 and stable.shape == (finished,)
+    assert 3 <= finished < 1000 and meta["requested"] == 1000 and stable.shape == (finished,)
     again = parameter_study.monte_carlo(["lqr"], params, finished, seed=2, jobs=1)
     np.testing.assert_array_equal(settle, again.column("lqr", "settle"))
 
