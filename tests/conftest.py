@@ -1,3 +1,4 @@
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -9,6 +10,18 @@ from bbmujoco.machine.params import BallBeamParams
 #: The README's quick study command (after ``.venv/bin/bbmujoco``), run once for all the
 #: end-to-end tests that read a study; ``xdist_group("study")`` keeps them on one worker.
 QUICK_STUDY = ("reproduce", "--out", "runs/study", "--quick")
+
+
+def pytest_configure(config) -> None:
+    """Give Ctrl-C back its default action, so the processes the tests interrupt can hear it.
+
+    A shell that starts the suite in the background without job control (``cmd &`` in a
+    script) starts it with SIGINT ignored, and every process it starts inherits that: the
+    tests that Ctrl-C a ``montecarlo`` or a ``live`` server would then wait in vain. A
+    handler, unlike an ignored signal, is reset to the default in a child at ``exec``.
+    """
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
