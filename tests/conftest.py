@@ -1,3 +1,5 @@
+import json
+import math
 import signal
 import subprocess
 import sys
@@ -43,3 +45,15 @@ def quick_study(tmp_path_factory) -> Path:
     assert res.returncode == 0, res.stderr[-2000:]
     (where / "stdout.txt").write_text(res.stdout)
     return where
+
+
+@pytest.fixture(scope="session")
+def quick_values(quick_study) -> dict[str, dict[str, dict[str, float]]]:
+    """What the quick study measured, from its ``data/values.json`` (null read as NaN)."""
+    text = (quick_study / "runs" / "study" / "data" / "values.json").read_text()
+    doc = json.loads(text)
+    return {k: {m: _nan_for_null(vals) for m, vals in by.items()} for k, by in doc.items()}
+
+
+def _nan_for_null(values: dict[str, float | None]) -> dict[str, float]:
+    return {k: math.nan if v is None else v for k, v in values.items()}

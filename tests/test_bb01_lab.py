@@ -14,6 +14,7 @@ from bbmujoco.simulation.loop import simulate
 from bbmujoco.simulation.models import make_plant
 from bbmujoco.simulation.reference import Reference
 from bbmujoco.study import bb01_lab
+from bbmujoco.study.definitions import Outcome
 from bbmujoco.study.experiments import EXPERIMENTS
 from bbmujoco.study.report import study_plan
 from controllers import DesignError
@@ -117,9 +118,11 @@ def test_every_built_in_designs_and_holds_the_ball_on_the_bb01(name):
 
 
 @pytest.mark.slow
-def test_e18_measures_the_lab_on_mujoco():
-    outcome = bb01_lab.bb01_lab(BB01, "mujoco", True)
-    v = outcome.values
+@pytest.mark.xdist_group("study")
+def test_e18_measures_the_lab_on_mujoco(quick_values):
+    """Read from the quick study, whose E18 runs on the BB01 preset (the study plan's test)."""
+    v = quick_values["E18"]["mujoco"]
+    outcome = Outcome(values=v)
     assert {q.key for q in bb01_lab.quantities()} <= set(v)
     assert 0.1 < v["servo_tp"] <= bb01_lab.SERVO_PEAK_TIME  # met
     assert 0 < v["servo_overshoot"] < 2 * bb01_lab.SERVO_OVERSHOOT  # missed, by the sampling

@@ -50,12 +50,13 @@ def test_monte_carlo_on_mujoco_matches_the_sampled_prediction(params, designs):
     d = designs["mujoco"]
     pred = predict(d, params, 0.01)
     batch = make_batch("mujoco", params, 64)
-    mc = monte_carlo(batch, d, 0.01, seed=5, runs=128, duration=40.0, saturation=4.0)
+    # one wave of 64 runs: the r variance's interval 8.4 %, its error 6.9 % (128 runs: 8.6, 4.6)
+    mc = monte_carlo(batch, d, 0.01, seed=5, runs=64, duration=40.0, saturation=4.0)
     diag, ci, ref = np.diag(mc.covariance), np.diag(mc.ci), np.diag(pred.sampled)
     np.testing.assert_allclose(diag, ref, rtol=0.10)
     assert np.all(ci < 0.10 * ref)  # the interval is narrower than the tolerance
     assert np.all(np.abs(diag - ref) < ci + 0.05 * ref)  # and consistent with the prediction
-    assert mc.saturated_fraction == 0.0 and mc.runs == 128
+    assert mc.saturated_fraction == 0.0 and mc.runs == 64
 
 
 @pytest.mark.slow

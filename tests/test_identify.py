@@ -98,33 +98,29 @@ def test_a_bad_log_is_one_line_exit_2(tmp_path, text, message):
 
 
 @pytest.mark.slow
-def test_the_identification_round_trip(tmp_path):
+@pytest.mark.xdist_group("study")
+def test_the_identification_round_trip(quick_study, quick_values):
     """The report's rig with four parameters off by 15-25 %: the fit, held out, the LQG.
 
-    The quick study's round trip (20 s and 10 s logs, two of the suite's cases), a third of
-    the issue's; E19 of the full study runs the issue's 60 s and 30 s (docs/identification.md
-    gives those numbers: each of the first three within 5 %).
+    Read from the quick study's E19 (20 s and 10 s logs, two of the suite's cases), a third
+    of the issue's; E19 of the full study runs the issue's 60 s and 30 s (docs/identification.md
+    gives those numbers: each of the first three within 5 %). Errors are in %.
     """
-    from bbmujoco.study.identification import (
-        HORIZON,
-        QUICK_CASES,
-        QUICK_DURATIONS,
-        round_trip,
-    )
+    from bbmujoco.study.identification import HORIZON
 
-    trip = round_trip(tmp_path, durations=QUICK_DURATIONS, cases=QUICK_CASES)
-    assert trip.result.names == DEFAULT_FIT["report"]
+    v = quick_values["E19"]["mujoco"]
+    assert sorted(k[4:] for k in v if k.startswith("err_")) == sorted(DEFAULT_FIT["report"])
     for name in ("motor_torque_constant", "ball_mass"):
-        assert abs(trip.errors[name]) < 0.05, (name, trip.errors)
+        assert abs(v[f"err_{name}"]) < 5.0, (name, v)
     # the speed constant from a third of the log: measured +6.4 %, its interval +-25 %
-    assert abs(trip.errors["motor_speed_constant"]) < 0.1, trip.errors
+    assert abs(v["err_motor_speed_constant"]) < 10.0, v
     # the beam's inertia is 4 % of the gear's: the interval says the log hardly fixes it
-    i = trip.result.names.index("beam_inertia")
-    assert trip.result.high[i] / trip.result.low[i] > 2.0
-    assert HORIZON == 0.5 and trip.held_out.rms_model < 0.005
-    assert trip.held_out.rms_model < trip.held_out.rms_nominal
-    assert abs(trip.J_fitted / trip.J_true - 1.0) < 0.05
-    assert trip.figure.stat().st_size > 10_000
+    assert v["width_beam_inertia"] > 2.0
+    assert HORIZON == 0.5 and v["rms_fitted_mm"] < 5.0
+    assert v["rms_fitted_mm"] < v["rms_nominal_mm"]
+    assert abs(v["J_ratio_pct"]) < 5.0
+    assert quick_values["E19"]["ode"] == {}  # E19 fits the MuJoCo machine only
+    assert (quick_study / "runs" / "study" / "figures" / "E19.png").stat().st_size > 10_000
 
 
 @needs_log

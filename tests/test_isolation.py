@@ -200,9 +200,9 @@ def test_a_controller_that_hangs_is_killed_at_the_case_limit(submission):
     spec = resolve(f"{submission}:Hangs")
     p = BallBeamParams()
     case = hidden_case(trajectory(1, p, 2.0), p)
-    score = run_case(spec, p, case, limits=Limits(case=10.0))
+    score = run_case(spec, p, case, limits=Limits(case=5.0))  # hung in load or command: the same
     assert score.failed and not score.finished
-    assert score.reason == "no result within the limit of 10 s (killed)"
+    assert score.reason == "no result within the limit of 5 s (killed)"
 
 
 def test_untimed_keeps_the_process_and_drops_the_clock(submission):

@@ -1,5 +1,7 @@
 """``reproduce``: the study end to end (quick), and its refusals."""
 
+import json
+
 import gfm
 import imageio.v3 as iio
 import pytest
@@ -25,6 +27,12 @@ def test_reproduce_quick_writes_the_report(quick_study):
     assert str(PUBLISHED_U0) in cells[2]
     for cell in cells[3:5]:
         assert float(cell) == pytest.approx(PUBLISHED_U0, rel=1e-3)
+    # data/values.json holds the same numbers unrounded, for every experiment and model
+    values = json.loads((out / "data" / "values.json").read_text())
+    assert list(values) == [e.id for e in EXPERIMENTS]
+    assert all(list(by_model) == ["ode", "mujoco"] for by_model in values.values())
+    trim = [values["E3"][m]["u0_r0.5"] for m in ("ode", "mujoco")]
+    assert [f"{u:.4g}" for u in trim] == [c.strip() for c in cells[3:5]]  # the table rounds
     figures = sorted((out / "figures").glob("*.png"))
     assert len(figures) >= 14
     assert {f"{e}.mp4" for e in ("E2", "E10", "E14")} <= {

@@ -94,18 +94,25 @@ def _oracle_values(
     """
     from bbmujoco.analysis import oracle  # CasADi's IPOPT: only where E20 runs
 
+    solved: dict[str, float] = {}  # by name: the step and the square are quiet suite cases
+
+    def oracle_J(case: Case) -> float:
+        if case.name not in solved:
+            solved[case.name] = oracle.solve_case(p, case).J
+        return solved[case.name]
+
     values: dict[str, float] = {}
     for name, case in cases.items():
         k = _label(name)
         t, r_ref, x0 = oracle.case_arrays(case)
-        values[f"oracle_{k}"] = oracle.solve_case(p, case).J
+        values[f"oracle_{k}"] = oracle_J(case)
         values[f"floor_{k}"] = oracle.acceleration_floor(p, t, r_ref, x0[2])
         for c in E20_CONTROLLERS:
             values[f"ratio_{c}_{k}"] = J[f"J_{c}_{k}"] / values[f"oracle_{k}"]
     (lqr,) = benchmark.score(["lqr"], params=p, jobs=1).rows
     quiet = [c for c in board_cases(p, None, None) if c.noise == 0]
     values["curve_lqr"], values["curve_lqr_quiet"] = lqr.J, lqr.J_quiet
-    values["curve_oracle"] = float(np.mean([oracle.solve_case(p, c).J for c in quiet]))
+    values["curve_oracle"] = float(np.mean([oracle_J(c) for c in quiet]))
     return values
 
 

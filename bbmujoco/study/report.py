@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Callable
 from pathlib import Path
 
 from bbmujoco.analysis import benchmark
+from bbmujoco.analysis.benchmark.results import json_number
 from bbmujoco.analysis.catalog import BUILT_IN
 from bbmujoco.errors import OutputPathError
 from bbmujoco.files import atomic_folder, probe_folder
@@ -104,6 +106,9 @@ STUDY_LAYOUT = {"report.md", "report.html", "report.png", "data", "figures", "vi
 
 #: The benchmark cases of a quick study (a full one runs the whole suite).
 QUICK_CASES = ("step-0.2-0.8", "square")
+
+#: The file in ``data/`` that holds every number the study measured (:func:`values_json`).
+VALUES = "values.json"
 
 #: Video settings of the full study and of a quick one: (fps, (width, height)).
 VIDEO = {False: (30.0, (1280, 720)), True: (15.0, (640, 360))}
@@ -205,7 +210,7 @@ def reproduce(
     ``jobs`` measurements at a time in worker processes (0: one per core), or on the workers
     of the Dask scheduler at ``scheduler``, the benchmark too; each writes its
     figures, and those where motion matters a video of the MuJoCo run (or runs, compared);
-    ``data/`` holds every run. The study is
+    ``data/`` holds every run, and :data:`VALUES` every number measured. The study is
     built in a temporary folder beside ``out`` and moved into place at the end, so an
     interrupted or failed study leaves no half-written report; an earlier study in ``out``
     is replaced, other content refused. Rendering is checked first: without OpenGL it stops
@@ -240,6 +245,7 @@ def reproduce(
         _progress(done, total, "measuring")
         steps = [(e.id, m) for e in reversed(ran) for m in MODELS]  # long ones first
         measure_all(machines, steps, quick, jobs or os.cpu_count() or 1, save, scheduler)
+        (work / "data" / VALUES).write_text(values_json(results))
         for exp in ran:
             _progress(done, total, f"{exp.id} figures")
             figures[exp.id] = exp.figures(results[exp.id], work / "figures", exp.id)
@@ -284,6 +290,25 @@ def reproduce(
     print(summary_table(results))
     print(f"report: {out / 'report.md'} and {out / 'report.html'}")
     return results
+
+
+def values_json(results: dict[str, dict[str, Outcome]]) -> str:
+    """Every measured number as JSON: ``{experiment: {model: {quantity key: value}}}``.
+
+    In the order of :data:`EXPERIMENTS` and :data:`MODELS`.
+
+    Units are those of each experiment's quantities (their labels in the report); a value
+    that is NaN or infinite (nothing measured, a loop that never settles) is ``null``.
+    """
+    doc = {
+        exp.id: {
+            model: {key: json_number(v) for key, v in results[exp.id][model].values.items()}
+            for model in MODELS
+        }
+        for exp in EXPERIMENTS
+        if exp.id in results
+    }
+    return json.dumps(doc, indent=1, allow_nan=False)
 
 
 def summary_table(results: dict[str, dict[str, Outcome]]) -> str:

@@ -25,12 +25,13 @@ __all__ = [
     "ControllerScore",
     "Scoreboard",
     "StepScore",
+    "json_number",
     "oracle_json",
     "ratios",
 ]
 
 
-def _json_number(value: float) -> float | None:
+def json_number(value: float) -> float | None:
     """A float for JSON: None for NaN or infinity (a step that never settles)."""
     return float(value) if math.isfinite(value) else None
 
@@ -75,8 +76,8 @@ class StepScore:
     def to_json(self) -> dict[str, Any]:
         """JSON-ready: a settling time that never came is None."""
         return asdict(self) | {
-            "settling_time": _json_number(self.settling_time),
-            "settling_time_own": _json_number(self.settling_time_own),
+            "settling_time": json_number(self.settling_time),
+            "settling_time_own": json_number(self.settling_time_own),
         }
 
 
@@ -131,19 +132,19 @@ class CaseScore:
         return {
             "case": self.case,
             "noise": self.noise,
-            "J": _json_number(self.J),
-            "ss_error": _json_number(self.ss_error),
-            "iae": _json_number(self.iae),
-            "max_voltage": _json_number(self.max_voltage),
-            "max_theta": _json_number(self.max_theta),
+            "J": json_number(self.J),
+            "ss_error": json_number(self.ss_error),
+            "iae": json_number(self.iae),
+            "max_voltage": json_number(self.max_voltage),
+            "max_theta": json_number(self.max_theta),
             "failed": self.failed,
             "reason": self.reason,
             "deadline_misses": self.misses,
             "bounded": self.bounded,
             "steps": [s.to_json() for s in self.steps],
             "diagnostics": self.diagnostics,
-            "solve_ms_median": _json_number(median),
-            "solve_ms_p99": _json_number(p99),
+            "solve_ms_median": json_number(median),
+            "solve_ms_p99": json_number(p99),
         }
 
 
@@ -268,20 +269,20 @@ class ControllerScore:
         return {
             "controller": self.spec,
             "estimator": self.estimator,
-            "J": _json_number(self.J),
-            "J_quiet": _json_number(self.J_quiet),
-            "J_noisy": _json_number(self.J_noisy),
+            "J": json_number(self.J),
+            "J_quiet": json_number(self.J_quiet),
+            "J_noisy": json_number(self.J_noisy),
             "steps": [s.to_json() for s in self.steps],
-            "worst_overshoot": _json_number(self.worst_overshoot),
-            "worst_ss_error": _json_number(self.worst_ss_error),
-            "max_voltage": _json_number(self.max_voltage),
-            "max_theta": _json_number(self.max_theta),
+            "worst_overshoot": json_number(self.worst_overshoot),
+            "worst_ss_error": json_number(self.worst_ss_error),
+            "max_voltage": json_number(self.max_voltage),
+            "max_theta": json_number(self.max_theta),
             "bounded": self.bounded,
             "failures": self.failures,
             "reasons": self.reasons,
             "deadline_misses": self.misses,
-            "solve_ms_median": _json_number(median),
-            "solve_ms_p99": _json_number(p99),
+            "solve_ms_median": json_number(median),
+            "solve_ms_p99": json_number(p99),
             "diagnostics": self.diagnostics,
             "cases": [c.to_json() for c in self.cases],
         }
@@ -327,7 +328,7 @@ class Scoreboard:
                 "estimator": row.estimator,
                 "rig": self.rig,
                 "trajectory": self.trajectory,
-                "J": _json_number(row.J),
+                "J": json_number(row.J),
                 "failures": row.failures,
                 "deadline_misses": row.misses,
                 "reasons": row.reasons,
@@ -338,8 +339,8 @@ class Scoreboard:
             "rig": self.rig,
             "rule": {
                 "angle": self.rule.angle,
-                "r_low": _json_number(self.rule.r_low),
-                "r_high": _json_number(self.rule.r_high),
+                "r_low": json_number(self.rule.r_low),
+                "r_high": json_number(self.rule.r_high),
             },
             "trajectory": self.trajectory,
             "limits": {  # no limit (inf) as null
@@ -400,7 +401,7 @@ def oracle_json(board: Scoreboard, bounds: Sequence[Bound]) -> dict[str, Any]:
         "cases": [asdict(b) for b in bounds],
         "ratios": [
             {"controller": row.spec, "estimator": row.estimator}
-            | {k: _json_number(v) for k, v in ratios(row, bounds).items()}
+            | {k: json_number(v) for k, v in ratios(row, bounds).items()}
             for row in board.rows
         ],
     }
