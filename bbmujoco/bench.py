@@ -68,6 +68,9 @@ def bare_rate(p: BallBeamParams, nstep: int = 2000, rounds: int = 3) -> float:
 def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[], int] | None:
     """One ARS iteration's episodes, batched: the shipped policy, perturbed as in training.
 
+    As :func:`~bbmujoco.learning.ars.train` lays them out: every direction, plus and minus,
+    on each of the iteration's episodes (64 by default; ``quick``: a quarter of the directions).
+
     Timed whole, the episodes' set-up (a drawn machine compiled for each) included. None
     without the ``gym`` extra or a shipped policy for ``p``'s rig.
     """
@@ -80,10 +83,12 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[]
     if rig is None:
         return None
     policy, s = shipped(rig), ArsSettings()
-    n = s.directions // 4 if quick else s.directions  # whole episodes: set-up is a share
-    deltas = np.random.default_rng(1).standard_normal((n, policy.gains.size))
-    gains = np.concatenate([policy.gains + s.noise * deltas, policy.gains - s.noise * deltas])
-    seeds = list(range(n)) * 2
+    directions = max(s.directions // 4, 1) if quick else s.directions
+    rng = np.random.default_rng(1)
+    deltas = rng.standard_normal((directions, policy.gains.size))
+    trial = np.concatenate([policy.gains + s.noise * deltas, policy.gains - s.noise * deltas])
+    seeds = rng.integers(2**31, size=s.episodes).tolist() * len(trial)  # as train() lays out
+    gains = np.repeat(trial, s.episodes, axis=0)
     periods = s.periods
     scale = policy.scale()
 
