@@ -192,3 +192,19 @@ def test_the_extended_prediction_has_the_gear_rate_squared_terms(params):
     for x in ([0.5, 10.0, 0.6, 0.0], [-1.0, -8.0, 0.3, 0.1], [0.0, 0.4, 0.8, 0.0]):
         exact = plant.derivative(np.array(x), 0.8)[[1, 3]]
         np.testing.assert_allclose(residual.accelerations(x, 0.8), exact, rtol=2e-3, atol=2e-5)
+
+
+def test_designs_on_one_plant_share_its_tables_and_run_as_on_their_own(params):
+    """The tracking designs on a plant share its model tables (the dynamics map costs about
+    2 s); a controller designed beside others runs bit for bit as one designed alone."""
+    from bbmujoco.analysis.catalog import TRACKING, build
+
+    plant = make_plant("mujoco", params)
+    alone = make_plant("mujoco", params)
+    assert TRACKING.tables(plant) is TRACKING.tables(plant)
+    assert TRACKING.tables(plant) is not TRACKING.tables(alone)
+    build("tvlqr", plant, "kalman")  # computes the shared tables first
+    case = benchmark.CASES["step-0.5-0.3"]
+    beside = benchmark.run_on(case, make_plant("mujoco", params), build("mpc", plant, "kalman"))
+    own = benchmark.run_on(case, make_plant("mujoco", params), build("mpc", alone, "kalman"))
+    assert np.array_equal(beside.x, own.x) and np.array_equal(beside.u, own.u)

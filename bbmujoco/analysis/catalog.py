@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import math
 import shutil
+import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -246,9 +247,24 @@ class TrackingDesign:
         return share * p.max_ball_acceleration
 
     def tables(self, plant: PlantModel) -> ModelTables:
-        """The trim table and dynamics map of ``plant`` on these grids."""
+        """The trim table and dynamics map of ``plant`` on these grids.
+
+        One object per plant and grid, so that every design on a plant shares its tables
+        (the dynamics map takes about 2 s of ``mj_forward`` on MuJoCo): they are functions of
+        the plant's model alone, computed at rest whatever state the plant is in.
+        """
         p = plant.params
-        return ModelTables(plant, self.r_grid_of(p), self.theta_grid_of(p))
+        grids = (self.r_grid_of(p), self.theta_grid_of(p))
+        per_grid = _TABLES.setdefault(plant, {})
+        if grids not in per_grid:
+            per_grid[grids] = ModelTables(plant, *grids)
+        return per_grid[grids]
+
+
+#: Each plant's model tables by grid (:meth:`TrackingDesign.tables`), kept while it lives.
+_TABLES: weakref.WeakKeyDictionary[PlantModel, dict[tuple, ModelTables]] = (
+    weakref.WeakKeyDictionary()
+)
 
 
 #: The tracking controllers' settings.

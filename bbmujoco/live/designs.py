@@ -62,6 +62,7 @@ class Designs:
     ) -> None:
         self.p = p
         self._built: dict[tuple[str, str], Controller] = {}
+        plant = make_plant("mujoco", p)  # one for all: the designs share its model tables
         for name in BUILT_IN:
             for estimator in ESTIMATORS:
                 try:
@@ -71,7 +72,7 @@ class Designs:
                 if progress is not None:
                     progress(f"{name} on {estimator}")
                 try:
-                    self._built[name, estimator] = make(name, estimator, p)[0]
+                    self._built[name, estimator] = resolve(name, estimator).build(plant)
                 except UserError:  # none for this machine (ars: no policy trained for it)
                     continue
 
