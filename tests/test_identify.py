@@ -127,10 +127,11 @@ def test_the_identification_round_trip(quick_study, quick_values):
 @pytest.mark.slow
 def test_the_real_bb01_log_fitted_beats_the_nominal_and_the_guess(tmp_path):
     # the issue fits the first 60 s (docs/identification.md gives those numbers); the test
-    # fits the first 30 s, a third of the time, and holds the same claims (measured: 29.6 and
-    # 45.4 mm at 0.5 and 1 s against the nominal 41.1 and 53.5 and the guess's 42.7 and 71.2)
+    # fits the first 20 s, a third of the time, and holds the same claims (measured: 30.4 and
+    # 46.2 mm at 0.5 and 1 s against the nominal 41.1 and 53.5 and the guess's 42.7 and 71.2;
+    # K_bb 0.333)
     fitted = tmp_path / "bb01-fit.toml"
-    res = run_in_process("identify", BB01_LOG, "--rig", "bb01", "--end", "30", "--out", fitted)
+    res = run_in_process("identify", BB01_LOG, "--rig", "bb01", "--end", "20", "--out", fitted)
     assert res.returncode == 0, res.stderr
     p = load_params(fitted, rig="bb01")
     k_bb = 5.0 / 7.0 * p.g * p.gear_length / p.beam_length  # m/s^2 per rad, solid ball
