@@ -203,6 +203,9 @@ def test_designs_on_one_plant_share_its_tables_and_run_as_on_their_own(params):
     alone = make_plant("mujoco", params)
     assert TRACKING.tables(plant) is TRACKING.tables(plant)
     assert TRACKING.tables(plant) is not TRACKING.tables(alone)
+    unhashable = type("Unhashable", (type(make_plant("ode", params)),), {"__hash__": None})
+    ode = unhashable(params)  # a plant that cannot be a key gets tables of its own each time
+    assert TRACKING.tables(ode) is not TRACKING.tables(ode)
     build("tvlqr", plant, "kalman")  # computes the shared tables first
     case = benchmark.CASES["step-0.5-0.3"]
     beside = benchmark.run_on(case, make_plant("mujoco", params), build("mpc", plant, "kalman"))

@@ -255,7 +255,10 @@ class TrackingDesign:
         """
         p = plant.params
         grids = (self.r_grid_of(p), self.theta_grid_of(p))
-        per_grid = _TABLES.setdefault(plant, {})
+        try:
+            per_grid = _TABLES.setdefault(plant, {})
+        except TypeError:  # a plant of the user's that is no weak key (a dataclass's __eq__)
+            return ModelTables(plant, *grids)
         if grids not in per_grid:
             per_grid[grids] = ModelTables(plant, *grids)
         return per_grid[grids]
