@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 from numpy.typing import NDArray
 
-from bbmujoco.learning.policy import FEATURES, MIN_STD, LinearPolicy
+from bbmujoco.learning.policy import FEATURES, LinearPolicy, feature_scale
 from bbmujoco.learning.rollout import Episodes, make_env, physics_steps, rollout
 from bbmujoco.workers import in_order
 
@@ -200,13 +200,12 @@ def train(
         )
         stats.add(warm)
         result.env_steps += physics_steps(warm, env)
-        std = stats.std()
-        gains = raw * np.where(std < MIN_STD, 1.0, std)  # the same law on normalized features
+        gains = raw * feature_scale(stats.std())  # the same law on normalized features
     spent = 0.0
     shipped: tuple[bool, float] | None = None  # the shipped iterate's rank: (unbounded, J)
     for it in range(s.iterations + 1):
         std = stats.std()
-        scale = np.where(std < MIN_STD, 1.0, std)
+        scale = feature_scale(std)
         if evaluate is not None and s.eval_every and (it % s.eval_every == 0 or it == s.iterations):
             candidate = _policy(env, gains, std, s)
             J, J_quiet, bounded = evaluate(candidate)

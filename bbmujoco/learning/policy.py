@@ -33,12 +33,29 @@ from bbmujoco.errors import UserError
 from bbmujoco.machine.params import BallBeamParams, load_params, rig_names
 from controllers import Controller, Observation
 
-__all__ = ["FEATURES", "Features", "LearnedPolicy", "LinearPolicy", "for_machine", "policy_file"]
+__all__ = [
+    "FEATURES",
+    "Features",
+    "LearnedPolicy",
+    "LinearPolicy",
+    "feature_scale",
+    "for_machine",
+    "policy_file",
+]
 
 #: The raw features' names, in order.
 FEATURES = ("theta", "theta_rate", "ball_error", "ball_rate", "r_ref", "bias")
 #: A feature whose running standard deviation is below this is not scaled.
 MIN_STD = 1e-8
+
+
+def feature_scale(std: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The divisors of the raw features: their standard deviations.
+
+    With 1 for those at :data:`MIN_STD` and below (the constant feature, a feature never
+    seen).
+    """
+    return np.where(std < MIN_STD, 1.0, std)
 
 
 class Features:
@@ -145,8 +162,8 @@ class LinearPolicy:
     meta: dict[str, Any]
 
     def scale(self) -> NDArray[np.float64]:
-        """The standard deviations used: :data:`MIN_STD` and below count as 1."""
-        return np.where(self.std < MIN_STD, 1.0, self.std)
+        """The standard deviations used (:func:`feature_scale`)."""
+        return feature_scale(self.std)
 
     def save(self, path: Path, arrays: dict[str, ArrayLike]) -> None:
         """Write the policy and ``arrays`` (the training's record) to ``path`` (.npz)."""
