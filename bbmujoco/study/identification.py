@@ -22,7 +22,6 @@ from bbmujoco.analysis.benchmark.suite import SUITE, run_on
 from bbmujoco.analysis.design import FINAL_Q, FINAL_RHO, design
 from bbmujoco.analysis.excite import excite, write_csv
 from bbmujoco.analysis.identification import DEFAULT_FIT, Fit, fit
-from bbmujoco.analysis.identification_figure import fit_figure
 from bbmujoco.analysis.metrics import run_metrics
 from bbmujoco.analysis.rig_log import RigLog, read_log
 from bbmujoco.analysis.validation import Validation, validate
@@ -52,8 +51,6 @@ class RoundTrip:
 
     Attributes
     ----------
-    truth, nominal : BallBeamParams
-        The machine that logged, and the start of the fit.
     result : Fit
         The fit.
     errors : dict
@@ -64,18 +61,13 @@ class RoundTrip:
     J_fitted, J_true : float
         The mean benchmark score J on the true machine of the LQG designed on the fitted and
         on the true parameters.
-    figure : Path or None
-        The fit's figure.
     """
 
-    truth: BallBeamParams
-    nominal: BallBeamParams
     result: Fit
     errors: dict[str, float]
     held_out: Validation
     J_fitted: float
     J_true: float
-    figure: Path | None
 
 
 def _log(truth: BallBeamParams, duration: float, seed: int, folder: Path, name: str) -> RigLog:
@@ -102,7 +94,7 @@ def round_trip(
     durations: tuple[float, float] = (FIT_DURATION, HELD_OUT_DURATION),
     cases: tuple[str, ...] | None = None,
 ) -> RoundTrip:
-    """Run the round trip, writing its logs and figure in ``folder``.
+    """Run the round trip, writing its logs in ``folder``.
 
     ``durations``: of the fitted and the held-out log, s (the issue's 60 s and 30 s);
     ``cases``: the benchmark's cases the two LQGs run (default: the whole suite).
@@ -114,14 +106,11 @@ def round_trip(
     result = fit(log, nominal, DEFAULT_FIT["report"])
     errors = {n: v / getattr(truth, n) - 1.0 for n, v in result.overrides().items()}
     return RoundTrip(
-        truth=truth,
-        nominal=nominal,
         result=result,
         errors=errors,
         held_out=validate(held, result.params, nominal, HORIZON),
         J_fitted=suite_score(result.params, truth, cases),
         J_true=suite_score(truth, truth, cases),
-        figure=fit_figure(log, nominal, result, folder / "identification.png"),
     )
 
 
