@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from bbmujoco.machine import motor
-from bbmujoco.machine.model import Indices, load_model
+from bbmujoco.machine.model import Indices, build_spec, compile_spec, load_model
 from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.study import motor_test_rig
 
@@ -71,3 +71,28 @@ def test_e1_motor_alone_against_closed_form(inertia):
         # both within 1 % of the closed form at 200 steps per time constant
         assert step.time_constant == pytest.approx(ref.time_constant, rel=1e-2)
         assert np.abs(step.speed - ref.speed).max() < 2e-3 * ref.speed[-1]
+
+
+def test_the_fixed_gain_steps_bit_for_bit_as_a_gain_callback_would(params):
+    """The callback motor's gain is a fixed gain, not a call: the trajectory is the same."""
+    spec = build_spec(params, motor="callback")
+    spec.actuator("gear_motor").gaintype = mujoco.mjtGain.mjGAIN_USER
+    called = compile_spec(spec)
+    fixed = load_model(params, motor="callback")
+    voltages = np.random.default_rng(3).uniform(-3.0, 3.0, 300)
+    trajectories = []
+    for m, gain in ((fixed, None), (called, lambda m, d, i: m.actuator_gainprm[i, 0])):
+        mujoco.set_mjcb_act_gain(gain)
+        try:
+            d = mujoco.MjData(m)
+            mujoco.mj_resetDataKeyframe(m, d, 0)
+            states = []
+            for k in range(3000):
+                d.ctrl[0] = voltages[k // 10]
+                mujoco.mj_step(m, d)
+                states.append(np.concatenate([d.qpos, d.qvel]))
+            trajectories.append(np.array(states))
+        finally:
+            mujoco.set_mjcb_act_gain(None)
+    assert np.array_equal(*trajectories)
+    assert np.ptp(trajectories[0][:, Indices.of(fixed).gear]) > 0.1  # the drive really moved

@@ -6,11 +6,15 @@ at the load (Quanser's Beq) and the drive's Coulomb friction are the gear hinge'
 ``damping`` and ``frictionloss`` (:func:`bbmujoco.machine.model.build_spec`), the same for
 both motors.
 
-* ``callback``: a ``gaintype="user"``/``biastype="user"`` actuator whose constants live in the
-  model itself (``gainprm = [eta km, RM, ke]``) and whose ``actuator_user[0]`` carries
-  :data:`USER_TAG`. The callbacks installed by :func:`install_callbacks` are process-global;
-  they read everything from the model they are handed, so any number of models can share
-  them, and they hand actuators that are not ours to whatever callback was installed before.
+* ``callback``: a fixed-gain actuator (``gainprm[0] = eta eta_m km / RM``) whose bias, the
+  back-EMF term ``-eta eta_m km ke theta_dot / RM``, is our Python bias callback. Its
+  constants live in the model itself (``biasprm = [-eta eta_m km ke / RM, USER_TAG]``, the
+  tag marking the actuator as ours). The callback installed by :func:`install_callbacks` is
+  process-global; it reads everything from the model it is handed, so any number of models
+  can share it, and it hands actuators that are not ours to whatever bias callback was
+  installed before. The gain needs no callback: a fixed gain is the same number, and MuJoCo's
+  ``implicitfast`` integrator treats a fixed gain and a user bias alike, explicitly. Only the
+  bias's call is paid each step (one Python call, not two: about half the cost).
 * ``native``: MuJoCo's ``<dcmotor>``. It has no efficiency and uses
   ``K (V - K omega) / R``, so we set K = ke and fold eta eta_m into
   R_eff = RM ke / (eta eta_m km) = ke / kv.
@@ -32,61 +36,45 @@ import numpy as np
 from bbmujoco.machine.params import BallBeamParams
 
 MOTORS = ("callback", "native")
-USER_TAG = 5413.0  # marks our callback actuators in actuator_user[:, 0]
+USER_TAG = 5413.0  # marks our callback actuators in actuator_biasprm[:, 1]
 
 _lock = threading.Lock()
-_previous: dict[str, Callable | None] = {"gain": None, "bias": None}
+_previous: dict[str, Callable | None] = {"bias": None}
 _installed = False
 
 
-def _ours(m: mujoco.MjModel, actuator_id: int) -> bool:
-    return m.nuser_actuator > 0 and m.actuator_user[actuator_id, 0] == USER_TAG
-
-
-def _gain(m: mujoco.MjModel, d: mujoco.MjData, actuator_id: int) -> float:
-    if not _ours(m, actuator_id):
-        fallback = _previous["gain"]
-        return fallback(m, d, actuator_id) if fallback else 0.0
-    eta_km, resistance, _ = m.actuator_gainprm[actuator_id, :3]
-    return eta_km / resistance
-
-
 def _bias(m: mujoco.MjModel, d: mujoco.MjData, actuator_id: int) -> float:
-    if not _ours(m, actuator_id):
+    back_emf, tag = m.actuator_biasprm[actuator_id, :2].tolist()
+    if tag != USER_TAG:
         fallback = _previous["bias"]
         return fallback(m, d, actuator_id) if fallback else 0.0
-    eta_km, resistance, ke = m.actuator_gainprm[actuator_id, :3]
-    dof = m.jnt_dofadr[m.actuator_trnid[actuator_id, 0]]
-    return -eta_km * ke / resistance * d.qvel[dof] * m.actuator_gear[actuator_id, 0]
+    return back_emf * d.actuator_velocity[actuator_id]
 
 
 def install_callbacks() -> None:
-    """Install the motor's gain and bias callbacks (idempotent, process-global)."""
+    """Install the motor's bias callback (idempotent, process-global)."""
     global _installed
     with _lock:
         if _installed:
             return
-        _previous["gain"] = mujoco.get_mjcb_act_gain()
         _previous["bias"] = mujoco.get_mjcb_act_bias()
-        mujoco.set_mjcb_act_gain(_gain)
         mujoco.set_mjcb_act_bias(_bias)
         _installed = True
 
 
 def uninstall_callbacks() -> None:
-    """Restore whatever actuator callbacks were installed before ours."""
+    """Restore whatever bias callback was installed before ours."""
     global _installed
     with _lock:
         if not _installed:
             return
-        mujoco.set_mjcb_act_gain(_previous["gain"])
         mujoco.set_mjcb_act_bias(_previous["bias"])
         _installed = False
 
 
 @contextlib.contextmanager
 def callbacks_suspended() -> Iterator[None]:
-    """Remove our callbacks for the duration (model compilation), then restore them."""
+    """Remove our callback for the duration (model compilation), then restore it."""
     was_installed = _installed
     uninstall_callbacks()
     try:
@@ -105,15 +93,16 @@ def configure(spec: mujoco.MjSpec, p: BallBeamParams, motor: str, name: str = "g
         # K (V - K omega) / R with K = ke, R = RM ke / (eta eta_m km): exactly kv V - kb omega.
         act.set_to_dcmotor(motorconst=[p.ke, p.ke], resistance=p.ke / p.kv, nominal=[0.0, 0.0, 0.0])
         return
+    # eta_km / RM and -eta_km ke / RM, rounded as the law has always been evaluated
+    eta_km = p.efficiency * p.km
     act.dyntype = mujoco.mjtDyn.mjDYN_NONE
-    act.gaintype = mujoco.mjtGain.mjGAIN_USER
+    act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
     act.biastype = mujoco.mjtBias.mjBIAS_USER
-    gainprm = np.zeros(10)
-    gainprm[:3] = [p.efficiency * p.km, p.winding_resistance, p.ke]
+    gainprm, biasprm = np.zeros(10), np.zeros(10)
+    gainprm[0] = eta_km / p.winding_resistance
+    biasprm[:2] = [-eta_km * p.ke / p.winding_resistance, USER_TAG]
     act.gainprm = gainprm
-    act.biasprm = np.zeros(10)
-    spec.nuser_actuator = max(spec.nuser_actuator, 1)
-    act.userdata = [USER_TAG]
+    act.biasprm = biasprm
 
 
 def torque(p: BallBeamParams, voltage: float, speed: float) -> float:
