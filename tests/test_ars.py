@@ -29,9 +29,9 @@ SHIPPED = shipped("report")
 F = len(FEATURES)
 
 
-def _env_return(gains, scale, seed, periods, policy_like):
+def _env_return(rig, gains, scale, seed, periods, policy_like):
     """One episode through the Gymnasium env, the policy as a controller."""
-    env = make_env("report", noise=0.01)
+    env = make_env(rig, noise=0.01)
     policy = LinearPolicy(gains, scale, **policy_like)
     adapter = ControllerPolicy(LearnedPolicy(policy), env)
     observation, info = env.reset(seed=seed)
@@ -45,22 +45,26 @@ def _env_return(gains, scale, seed, periods, policy_like):
     return total, steps
 
 
-def test_batched_rollout_gives_the_env_rewards_bit_for_bit():
+@pytest.mark.parametrize("rig", ["report", "bb01"])
+def test_batched_rollout_gives_the_env_rewards_bit_for_bit(rig):
     """Same policy, same seed, same (drawn) machine: the same return and length, exactly,
-    for the shipped policy and for one with every sign flipped."""
-    held = SHIPPED.gains
+    for the shipped policy and for one with every sign flipped. The report's ultrasonic
+    sensor reads every tenth period, the BB01's analog one every period; the drawn machines
+    carry the sensors' flaws."""
+    policy = shipped(rig)
+    held = policy.gains
     gains, seeds, periods = np.array([held, -held]), [5, 6], 150
-    env = make_env("report", noise=0.01)
-    episodes = rollout(env, seeds, gains, SHIPPED.scale(), periods, end_at_failure=False)
+    env = make_env(rig, noise=0.01)
+    episodes = rollout(env, seeds, gains, policy.scale(), periods, end_at_failure=False)
     like = {
-        "period": SHIPPED.period,
-        "ball_period": SHIPPED.ball_period,
-        "centre": SHIPPED.centre,
-        "rated_voltage": SHIPPED.rated_voltage,
+        "period": policy.period,
+        "ball_period": policy.ball_period,
+        "centre": policy.centre,
+        "rated_voltage": policy.rated_voltage,
         "meta": {},
     }
     for i in range(2):
-        total, steps = _env_return(gains[i], SHIPPED.std, seeds[i], periods, like)
+        total, steps = _env_return(rig, gains[i], policy.std, seeds[i], periods, like)
         assert episodes.env_return[i] == total
         assert episodes.periods[i] == steps
     assert episodes.env_return[0] > episodes.env_return[1]

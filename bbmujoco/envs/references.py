@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bbmujoco.simulation.reference import Reference
 
@@ -55,6 +56,18 @@ class ReferenceCursor:
             i += 1
         self._i = i
         return self.values[i]
+
+    def at_each(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The reference at each of the non-decreasing times ``t`` (s), m, as :meth:`at` gives.
+
+        The schedule is extended to the last time first, drawing what :meth:`at` would
+        have drawn by then; the cursor itself does not move.
+        """
+        if self._extend is not None:
+            while t[-1] + _SLACK >= self.times[-1]:
+                self._extend(self)
+        segment = np.searchsorted(self.times, t + _SLACK, side="right") - 1
+        return np.asarray(self.values)[segment]
 
 
 def fixed(reference: Reference | float) -> ReferenceCursor:

@@ -5,10 +5,10 @@ the drawn machine, the initial ball position, the reference, the motor noise and
 sensors' generator), so it is the episode ``env.reset(seed=s)`` starts. Its physics then runs
 in a ``mujoco.batch.Batch`` with every other episode of the call, each on its own drawn model
 (``set_models``), and the per-period Python work (features, policy, costs) is done once for
-all of them in numpy. Only the sensors' readings stay per episode, through the episode's own
-:class:`~bbmujoco.simulation.stepper.LoopStepper` (its sensor model and generator), so the
-readings, the voltages and the rewards are the environment's, bit for bit
-(``tests/test_ars.py``).
+all of them in numpy: the references are tabulated ahead, the encoders quantized at once
+(:class:`~bbmujoco.simulation.sensors.SensorBank`). Only the ball readings due are drawn per
+episode, from the episode's own sensor model and generator, so the readings, the voltages
+and the rewards are the environment's, bit for bit (``tests/test_ars.py``).
 
 The environment must use the native motor (the batch runs no Python callbacks).
 """
@@ -35,6 +35,7 @@ from bbmujoco.errors import SimulationDiverged
 from bbmujoco.learning.policy import FEATURES, Features, voltages
 from bbmujoco.machine.motor import callbacks_suspended
 from bbmujoco.simulation.plant import steps_per
+from bbmujoco.simulation.sensors import SensorBank
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,9 @@ def rollout(
     for s in steppers:
         s._draw_noise(periods)
     noise = np.array([s.noise_samples[: first.schedule.samples_for(periods)] for s in steppers])
+    instants = np.arange(periods) * period
+    r_refs = np.array([c.at_each(instants) for c in references])  # (n, periods)
+    sensors = SensorBank([s._sensor for s in steppers], [s.r_history for s in steppers], periods)
     features = Features(n, period, first.sensors.ultrasonic_period, 0.5 * p.beam_length)
     rule = failure_rule(env.options.rig, p)
     limit = first.limit
@@ -133,7 +137,7 @@ def rollout(
     failed = np.zeros(n, dtype=bool)
     sums, squares = np.zeros((n, len(FEATURES))), np.zeros((n, len(FEATURES)))
     for k in range(periods):
-        r_ref = np.array([c.at(k * period) for c in references])
+        r_ref = r_refs[:, k]
         z = features(theta, ball, r_ref)
         live = alive[:, None]
         sums += np.where(live, z, 0.0)
@@ -145,13 +149,13 @@ def rollout(
         cost_sum += np.where(alive, cost, 0.0)
         start, chunks = first.schedule.period(k)
         ids = np.flatnonzero(alive).astype(np.int32)
-        for offset, nstep in chunks:
-            ctrl[:, 0] = u + noise[:, start + offset]
-            try:
-                with callbacks_suspended():
+        with callbacks_suspended():
+            for offset, nstep in chunks:
+                ctrl[:, 0] = u + noise[:, start + offset]
+                try:
                     batch.step(ids=ids, nstep=nstep)
-            except mujoco.batch.SimulationError as exc:
-                raise SimulationDiverged(str(exc)) from None
+                except mujoco.batch.SimulationError as exc:
+                    raise SimulationDiverged(str(exc)) from None
         new = state_map.minimal(qpos, qvel)
         states = np.where(alive[:, None], new, states)
         steps += alive
@@ -161,14 +165,9 @@ def rollout(
         out |= np.abs(states[:, 0]) >= rule.angle
         failed |= off | (alive & out)
         alive &= ~(off | (out & end_at_failure))
-        for i in np.flatnonzero(alive).tolist():
-            s = steppers[i]
-            s.k = k + 1
-            s.theta_reading, s.r_reading = s._read(states[i])
-        theta = np.array([s.theta_reading for s in steppers])
-        ball = np.array([np.nan if s.r_reading is None else s.r_reading for s in steppers])
         if not alive.any():
             break
+        theta, ball = sensors.read(states[:, 0], states[:, 2], alive)
     worst = worst_cost(p.beam_length, volts)
     J = (cost_sum + (periods - steps) * worst) / periods + np.where(failed, FAILURE_PENALTY, 0.0)
     return Episodes(env_return, J, steps, sums, squares)

@@ -152,12 +152,19 @@ class SensorModel:
         true r at step j (j <= k), and before the run it is r at step 0.
         """
         q = self._quantum
-        encoder = q * round(theta / q)
+        return q * round(theta / q), self.ball(k, r_history)
+
+    def ball(self, k: int, r_history: Sequence[float]) -> float | None:
+        """The ball sensor's reading at control step ``k`` (m), or None when none arrives.
+
+        ``r_history`` as for :meth:`read`. A reading due draws from the sensor's generator
+        (its flaws, then its errors), so the readings depend on the seed only.
+        """
         if k % self.period_steps:
-            return encoder, None
+            return None
         c, rng = self.config, self.rng
         if c.dropout_rate and rng.uniform() < c.dropout_rate:
-            return encoder, None
+            return None
         if c.outlier_rate and rng.uniform() < c.outlier_rate:
             noisy = rng.uniform(0.0, self.beam_length)
         else:
@@ -167,4 +174,51 @@ class SensorModel:
             if c.ball_noise:
                 noisy += rng.normal(0.0, c.ball_noise)
         res = c.ultrasonic_resolution
-        return encoder, res * round(noisy / res) if res > 0 else noisy
+        return res * round(noisy / res) if res > 0 else noisy
+
+
+class SensorBank:
+    """The sensors of many runs read at once, each run's exactly as its own model reads them.
+
+    The encoders are quantized in numpy and the true r of every instant is kept in one
+    array; each ball reading due is drawn by its run's :meth:`SensorModel.ball`, from that
+    run's generator, so a run's readings are those of its model alone, bit for bit.
+
+    Parameters
+    ----------
+    models : sequence of SensorModel
+        One per run, with its generator where the run's sensors left it.
+    r_history : sequence of list of float
+        Each run's true r at the instants read so far (instant 0 first).
+    periods : int
+        Control instants the runs can reach beyond the last one read.
+    """
+
+    def __init__(
+        self, models: Sequence[SensorModel], r_history: Sequence[Sequence[float]], periods: int
+    ) -> None:
+        self.models = list(models)
+        self.quantum = np.array([m._quantum for m in self.models])
+        self.k = len(r_history[0]) - 1  # the last instant read
+        self.r_history = np.empty((len(self.models), self.k + 1 + periods))
+        self.r_history[:, : self.k + 1] = r_history
+
+    def read(
+        self, theta: NDArray[np.float64], r: NDArray[np.float64], runs: NDArray[np.bool_]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Read the next instant: gear angles (rad) and true r (m) in, readings out.
+
+        Returns the encoder readings (rad) and the ball readings (m, NaN where none
+        arrived). Only the ``runs`` selected read their ball sensor (the others read NaN,
+        and their generators are not touched).
+        """
+        self.k = k = self.k + 1
+        self.r_history[:, k] = r
+        q = self.quantum
+        encoder = q * np.round(theta / q)
+        ball = np.full(len(self.models), np.nan)
+        for i in np.flatnonzero(runs).tolist():
+            reading = self.models[i].ball(k, self.r_history[i])
+            if reading is not None:
+                ball[i] = reading
+        return encoder, ball
