@@ -231,6 +231,7 @@ def test_render_draws_the_machine_and_the_readme_example_runs(tmp_path):
     assert (tmp_path / "frame.png").stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_the_pd_cascade_runs_through_the_env_and_the_score(monkeypatch):
     from examples.pd_cascade import PdCascade
 

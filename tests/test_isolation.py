@@ -205,6 +205,7 @@ def test_a_controller_that_hangs_is_killed_at_the_case_limit(submission):
     assert score.reason == "no result within the limit of 5 s (killed)"
 
 
+@pytest.mark.slow
 def test_untimed_keeps_the_process_and_drops_the_clock(submission):
     """The study's own example runs UNTIMED: a slow command() is no miss, the board's limits
     say none, and a bad voltage still fails its case."""
@@ -220,6 +221,7 @@ def test_untimed_keeps_the_process_and_drops_the_clock(submission):
     }
 
 
+@pytest.mark.slow
 def test_the_table_gives_the_reasons(submission):
     res = run_in_process(
         "score", f"{submission}:Nan", *HIDDEN, "--duration", "1", "--jobs", "1", "--detail"

@@ -30,6 +30,7 @@ def bounded(tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("oracle")  # one worker: the fixture is solved once
 def test_no_controller_beats_the_oracle_and_the_oracle_is_above_the_floor(bounded):
     doc, _ = bounded
     (case,) = doc["oracle"]["cases"]
@@ -46,6 +47,7 @@ def test_no_controller_beats_the_oracle_and_the_oracle_is_above_the_floor(bounde
 
 
 @pytest.mark.slow
+@pytest.mark.xdist_group("oracle")  # one worker: the fixture is solved once
 def test_the_figure_is_written(bounded):
     _, figure = bounded
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
