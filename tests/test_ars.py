@@ -80,6 +80,14 @@ def test_an_episode_does_not_depend_on_its_batch():
     assert both.sums.tolist() == [a.sums[0].tolist() for a in alone]
 
 
+def test_the_batched_rollout_refuses_an_environment_on_the_callback_motor():
+    from bbmujoco.envs.ball_beam import BallBeamEnv
+
+    env = BallBeamEnv(rig="report", randomize=True, motor="callback")
+    with pytest.raises(ValueError, match="native motor only.*motor='callback'"):
+        rollout(env, [3], SHIPPED.gains[None, :], SHIPPED.scale(), 5)
+
+
 def test_features_start_from_the_first_readings():
     f = Features(2, 0.01, 0.1, 0.5)
     z = f(np.array([0.1, 0.2]), np.array([0.3, np.nan]), np.array([0.5, 0.5]))

@@ -39,6 +39,8 @@ def test_several_models_share_the_process_global_callbacks():
 
 
 def test_foreign_user_actuators_go_to_the_previous_callback():
+    """A foreign bias goes to the bias callback installed before ours; the gain callback is
+    never ours (our motor's gain is fixed), so a foreign gain keeps its own."""
     xml = """<mujoco><worldbody><body><joint name="j" type="hinge"/>
     <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody>
     <actuator><general joint="j" gaintype="user" biastype="user"/></actuator></mujoco>"""

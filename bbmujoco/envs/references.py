@@ -58,12 +58,22 @@ class ReferenceCursor:
         return self.values[i]
 
     def at_each(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The reference at each of the non-decreasing times ``t`` (s), m, as :meth:`at` gives.
+        """The reference at each of the times ``t``, as :meth:`at` gives it at each in turn.
 
         The schedule is extended to the last time first, drawing what :meth:`at` would
         have drawn by then; the cursor itself does not move.
+
+        Parameters
+        ----------
+        t : ndarray (k,)
+            Non-decreasing times, s.
+
+        Returns
+        -------
+        ndarray (k,)
+            The reference at each, m.
         """
-        if self._extend is not None:
+        if self._extend is not None and len(t):
             while t[-1] + _SLACK >= self.times[-1]:
                 self._extend(self)
         segment = np.searchsorted(self.times, t + _SLACK, side="right") - 1

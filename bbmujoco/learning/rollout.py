@@ -88,7 +88,8 @@ def rollout(
     Parameters
     ----------
     env : BallBeamEnv
-        Sets each episode up (native motor); its own plant is not stepped.
+        Sets each episode up; its own plant is not stepped. Its motor must be the native
+        one (:func:`make_env`).
     seeds : sequence of int
         One per episode.
     gains : ndarray (n, 6)
@@ -105,6 +106,11 @@ def rollout(
         the rest is charged as failed, and the features' statistics never see a gear
         spinning round. False: the environment's episodes exactly.
     """
+    if env.options.motor != "native":
+        raise ValueError(
+            "the batched rollout steps the native motor only (a batch runs no Python "
+            f"callbacks), got an environment with motor={env.options.motor!r}"
+        )
     n = len(seeds)
     steppers, references, models = [], [], []
     for seed in seeds:

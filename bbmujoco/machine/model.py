@@ -138,7 +138,7 @@ def _drive(hinge: mujoco.MjsJoint, p: BallBeamParams, solref: list[float]) -> No
 
 
 def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
-    """Compile a spec with the motor callbacks suspended (MuJoCo refuses otherwise).
+    """Compile a spec with the motor callback suspended (MuJoCo refuses otherwise).
 
     Raises
     ------
@@ -187,7 +187,7 @@ def load_model(
     timestep: float = 0.001,
     drawn: bool = True,
 ) -> mujoco.MjModel:
-    """Build and compile the model; install the motor callbacks when ``motor="callback"``."""
+    """Build and compile the model; install the motor callback when ``motor="callback"``."""
     spec = build_spec(p, scene=scene, motor=motor, timestep=timestep, drawn=drawn)
     model = compile_spec(spec)
     if motor == "callback":

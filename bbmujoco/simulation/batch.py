@@ -2,7 +2,7 @@
 
 * :class:`MujocoBatch`: ``mujoco.batch.Batch`` over the MJCF machine with the native motor
   (Python callbacks cannot run on its thread pool, and a batch refuses to run while any is
-  installed, so our motor callbacks are suspended around its calls), on every core; results
+  installed, so our motor callback is suspended around its calls), on every core; results
   are bit-identical at any thread count.
 * :class:`AnalyticBatch`: the report's ODE, RK4 vectorized over the copies in numpy.
 

@@ -189,7 +189,8 @@ class SensorBank:
     models : sequence of SensorModel
         One per run, with its generator where the run's sensors left it.
     r_history : sequence of list of float
-        Each run's true r at the instants read so far (instant 0 first).
+        Each run's true r at the instants read so far (instant 0 first), m; the runs have
+        read the same instants.
     periods : int
         Control instants the runs can reach beyond the last one read.
     """
@@ -200,22 +201,36 @@ class SensorBank:
         self.models = list(models)
         self.quantum = np.array([m._quantum for m in self.models])
         self.k = len(r_history[0]) - 1  # the last instant read
+        if any(len(h) != self.k + 1 for h in r_history):
+            raise ValueError("the runs of a sensor bank must have read the same instants")
         self.r_history = np.empty((len(self.models), self.k + 1 + periods))
         self.r_history[:, : self.k + 1] = r_history
 
     def read(
         self, theta: NDArray[np.float64], r: NDArray[np.float64], runs: NDArray[np.bool_]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Read the next instant: gear angles (rad) and true r (m) in, readings out.
+        """Read the next instant of every run.
 
-        Returns the encoder readings (rad) and the ball readings (m, NaN where none
-        arrived). Only the ``runs`` selected read their ball sensor (the others read NaN,
-        and their generators are not touched).
+        Parameters
+        ----------
+        theta : ndarray (n,)
+            The gear angles, rad.
+        r : ndarray (n,)
+            The true ball positions, m (kept for the ball sensors' delay).
+        runs : ndarray (n,) of bool
+            The runs whose ball sensor reads; the others' generators are not touched.
+
+        Returns
+        -------
+        encoder : ndarray (n,)
+            The encoder readings, rad.
+        ball : ndarray (n,)
+            The ball readings, m: NaN where none arrived, and for the runs not selected.
         """
         self.k = k = self.k + 1
         self.r_history[:, k] = r
         q = self.quantum
-        encoder = q * np.round(theta / q)
+        encoder = q * np.round(theta / q) + 0.0  # + 0.0: a zero count reads +0.0, as round() does
         ball = np.full(len(self.models), np.nan)
         for i in np.flatnonzero(runs).tolist():
             reading = self.models[i].ball(k, self.r_history[i])
