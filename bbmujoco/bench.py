@@ -65,18 +65,22 @@ def bare_rate(p: BallBeamParams, nstep: int = 2000, rounds: int = 3) -> float:
     return _best_rates({"bare": work}, rounds)["bare"]
 
 
-def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[], int] | None:
+def _ars_rollout(
+    p: BallBeamParams, timestep: float, quick: bool
+) -> Callable[[dict[str, float]], int] | None:
     """One ARS iteration's episodes, batched: the shipped policy, perturbed as in training.
 
     As :func:`~bbmujoco.learning.ars.train` lays them out: every direction, plus and minus,
     on each of the iteration's episodes (64 by default; ``quick``: a quarter of the directions).
 
-    Timed whole, the episodes' set-up (a drawn machine compiled for each) included. None
+    Timed whole, the episodes' set-up (a drawn machine compiled for each) included; the work
+    adds its batch's stepping time to the ``"physics"`` entry of the dict it is handed. None
     without the ``gym`` extra or a shipped policy for ``p``'s rig.
     """
     try:
-        from bbmujoco.learning.ars import ArsSettings, run_episodes
+        from bbmujoco.learning.ars import ArsSettings
         from bbmujoco.learning.policy import rig_of, shipped
+        from bbmujoco.learning.rollout import make_env, rollout
     except ImportError:
         return None
     rig = rig_of(p)
@@ -92,11 +96,33 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[]
     periods = s.periods
     scale = policy.scale()
 
-    def work() -> int:
-        episodes = run_episodes(rig, seeds, gains, scale, periods)
+    def work(timings: dict[str, float]) -> int:
+        episodes = rollout(make_env(rig), seeds, gains, scale, periods, timings=timings)
         return int(episodes.periods.sum()) * steps_per(policy.period, timestep)
 
     return work
+
+
+def _ars_rates(
+    work: Callable[[dict[str, float]], int], bare: Callable[[], int], rounds: int
+) -> dict[str, float]:
+    """The batched rollout's best rates over ``rounds``, steps/s: whole, and its physics alone.
+
+    Bare stepping (``bare``) runs before and after each iteration, and its best rate over
+    these rounds is returned too (``mj_step_per_s``), so the iterations are compared with
+    bare stepping timed in the same minutes.
+    """
+    whole = physics = 0.0
+    bare_rates = _best_rates({"mj_step_per_s": bare}, rounds=1)
+    for _ in range(rounds):
+        timings = {"physics": 0.0}
+        start = time.perf_counter()
+        steps = work(timings)
+        whole = max(whole, steps / (time.perf_counter() - start))
+        physics = max(physics, steps / timings["physics"])
+        after = _best_rates({"mj_step_per_s": bare}, rounds=1)["mj_step_per_s"]
+        bare_rates["mj_step_per_s"] = max(bare_rates["mj_step_per_s"], after)
+    return {"ars_rollout_steps_per_s": whole, "ars_physics_steps_per_s": physics, **bare_rates}
 
 
 def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> dict[str, float]:
@@ -131,10 +157,10 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         monte_carlo(batch, d, 0.01, seed=1, runs=batch.nsim, duration=seconds, settle=0.0)
         return batch.nsim * nstep
 
+    bare = _bare(plant, nstep)  # the closed loop's own plant: the same mjData, layout luck shared
     rates = _best_rates(
         {
-            # the closed loop's own plant: the same mjData, so layout luck is shared
-            "mj_step_per_s": _bare(plant, nstep),
+            "mj_step_per_s": bare,
             "callback_motor_steps_per_s": _bare(MujocoPlant(p, motor="callback"), nstep),
             **works,
             "batch_steps_per_s": batched,
@@ -160,9 +186,15 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
     ars_rollout = _ars_rollout(p, plant.timestep, quick)
     if ars_rollout is not None:  # ARS's batched episodes against bare stepping on one core
-        rates.update(_best_rates({"ars_rollout_steps_per_s": ars_rollout}, rounds=2))
-        ars_rate = rates["ars_rollout_steps_per_s"]
-        rates["ars_rollout_over_mj_step"] = ars_rate / rates["mj_step_per_s"]
+        ars = _ars_rates(ars_rollout, bare, rounds=2)
+        # against the best bare rate of the whole run: the machine's speed moves by half
+        # within a minute, and a fast spell over the iterations alone would flatter them
+        rates["mj_step_per_s"] = max(rates["mj_step_per_s"], ars.pop("mj_step_per_s"))
+        rates.update(ars)
+        for part in ("rollout", "physics"):  # the whole iteration, and its batch's steps alone
+            rates[f"ars_{part}_over_mj_step"] = (
+                rates[f"ars_{part}_steps_per_s"] / rates["mj_step_per_s"]
+            )
     rates.update(_render_fps(p, 30 if quick else 120))
     solve_case = "step-0.5-0.3" if quick else "step-0.2-0.8"
     rates.update(_solve_ms(p, "mpc", solve_case))

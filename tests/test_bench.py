@@ -47,6 +47,10 @@ def test_bench_quick_json():
     assert 0 < rates["closed_loop_over_mj_step"] < 1.5
     assert 0 < rates["callback_over_native"] < 1.5
     assert 0 < rates["batch_over_mj_step"] < 1.5 * (os.cpu_count() or 1)
+    # the batched ARS rollout: its batch's stepping is part of its time, so the physics alone
+    # runs at least as fast as the whole iteration, and no faster than a core per thread
+    assert rates["ars_physics_steps_per_s"] >= rates["ars_rollout_steps_per_s"] > 0
+    assert rates["ars_physics_over_mj_step"] < 1.5 * (os.cpu_count() or 1)
     assert rates["real_time_factor"] > 1  # 100 Hz control on 1 kHz physics, faster than life
     # the env runs the closed loop's very run with more Python around it: an env that
     # skipped physics would be several times faster (the claimed bound, 1.5, is measured

@@ -15,6 +15,7 @@ The environment must use the native motor (the batch runs no Python callbacks).
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -82,6 +83,7 @@ def rollout(
     periods: int,
     nthread: int = 0,
     end_at_failure: bool = True,
+    timings: dict[str, float] | None = None,
 ) -> Episodes:
     """Run episode ``env.reset(seed=seeds[i])`` under policy ``gains[i]``, all in lock step.
 
@@ -105,6 +107,9 @@ def rollout(
         BB01's margins), not only when the ball leaves the beam as the environment does:
         the rest is charged as failed, and the features' statistics never see a gear
         spinning round. False: the environment's episodes exactly.
+    timings : dict, optional
+        If given, the wall time spent in the batch's steps, s, is added to its
+        ``"physics"`` entry (``bench`` sets the physics alone beside the whole).
     """
     if env.options.motor != "native":
         raise ValueError(
@@ -158,10 +163,15 @@ def rollout(
         with callbacks_suspended():
             for offset, nstep in chunks:
                 ctrl[:, 0] = u + noise[:, start + offset]
+                started = time.perf_counter()
                 try:
                     batch.step(ids=ids, nstep=nstep)
                 except mujoco.batch.SimulationError as exc:
                     raise SimulationDiverged(str(exc)) from None
+                if timings is not None:
+                    timings["physics"] = timings.get("physics", 0.0) + (
+                        time.perf_counter() - started
+                    )
         new = state_map.minimal(qpos, qvel)
         states = np.where(alive[:, None], new, states)
         steps += alive

@@ -200,6 +200,7 @@ class SensorBank:
     ) -> None:
         self.models = list(models)
         self.quantum = np.array([m._quantum for m in self.models])
+        self.period_steps = np.array([m.period_steps for m in self.models])
         self.k = len(r_history[0]) - 1  # the last instant read
         if any(len(h) != self.k + 1 for h in r_history):
             raise ValueError("the runs of a sensor bank must have read the same instants")
@@ -232,7 +233,8 @@ class SensorBank:
         q = self.quantum
         encoder = q * np.round(theta / q) + 0.0  # + 0.0: a zero count reads +0.0, as round() does
         ball = np.full(len(self.models), np.nan)
-        for i in np.flatnonzero(runs).tolist():
+        due = runs & (k % self.period_steps == 0)  # the others would return None at once
+        for i in np.flatnonzero(due).tolist():
             reading = self.models[i].ball(k, self.r_history[i])
             if reading is not None:
                 ball[i] = reading
