@@ -187,14 +187,13 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     ars_rollout = _ars_rollout(p, plant.timestep, quick)
     if ars_rollout is not None:  # ARS's batched episodes against bare stepping on one core
         ars = _ars_rates(ars_rollout, bare, rounds=2)
-        # against the best bare rate of the whole run: the machine's speed moves by half
-        # within a minute, and a fast spell over the iterations alone would flatter them
-        rates["mj_step_per_s"] = max(rates["mj_step_per_s"], ars.pop("mj_step_per_s"))
+        # against the best bare rate of the rounds above and of these: the machine's speed
+        # moves by half within a minute, and a fast spell over the iterations alone would
+        # flatter them (the other ratios keep the bare rate of their own rounds)
+        ars_bare = max(rates["mj_step_per_s"], ars.pop("mj_step_per_s"))
         rates.update(ars)
         for part in ("rollout", "physics"):  # the whole iteration, and its batch's steps alone
-            rates[f"ars_{part}_over_mj_step"] = (
-                rates[f"ars_{part}_steps_per_s"] / rates["mj_step_per_s"]
-            )
+            rates[f"ars_{part}_over_mj_step"] = rates[f"ars_{part}_steps_per_s"] / ars_bare
     rates.update(_render_fps(p, 30 if quick else 120))
     solve_case = "step-0.5-0.3" if quick else "step-0.2-0.8"
     rates.update(_solve_ms(p, "mpc", solve_case))
