@@ -53,7 +53,8 @@ def test_batched_rollout_gives_the_env_rewards_bit_for_bit(rig):
     carry the sensors' flaws."""
     policy = shipped(rig)
     held = policy.gains
-    gains, seeds, periods = np.array([held, -held]), [5, 6], 150
+    # a seed twice, as a training iteration lays them out: one machine, two episodes
+    gains, seeds, periods = np.array([held, -held, -held]), [5, 6, 5], 150
     env = make_env(rig, noise=0.01)
     episodes = rollout(env, seeds, gains, policy.scale(), periods, end_at_failure=False)
     like = {
@@ -63,11 +64,12 @@ def test_batched_rollout_gives_the_env_rewards_bit_for_bit(rig):
         "rated_voltage": policy.rated_voltage,
         "meta": {},
     }
-    for i in range(2):
+    for i in range(3):
         total, steps = _env_return(rig, gains[i], policy.std, seeds[i], periods, like)
         assert episodes.env_return[i] == total
         assert episodes.periods[i] == steps
     assert episodes.env_return[0] > episodes.env_return[1]
+    assert env._stepper.plant is env._drawn_plant(env._stepper.plant.params)  # kept, not rebuilt
 
 
 def test_an_episode_does_not_depend_on_its_batch():

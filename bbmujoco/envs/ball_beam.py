@@ -33,6 +33,7 @@ from bbmujoco.envs.randomize import draw_machine
 from bbmujoco.envs.references import LEVELS, ReferenceCursor, fixed, random_steps
 from bbmujoco.errors import UserError
 from bbmujoco.machine.analytic import on_beam
+from bbmujoco.machine.params import BallBeamParams
 from bbmujoco.rendering.replay import Replayer, check_video_options
 from bbmujoco.simulation.mujoco_plant import MujocoPlant
 from bbmujoco.simulation.plant import steps_per
@@ -46,6 +47,8 @@ R_DOT_BOUND = 20.0  # m/s
 #: A ball position (true or measured) lies within this many beam lengths beyond either end
 #: (an episode ends in the period the ball leaves the beam).
 R_MARGIN = 1.0
+#: Drawn machines (``randomize``) an environment keeps compiled for a draw that comes again.
+DRAWN_KEPT = 64
 
 
 def _box(low: list[float], high: list[float]) -> spaces.Box:
@@ -119,6 +122,7 @@ class BallBeamEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
             )
         self._sensors_observed = o.observe == "sensors"
         self._stepper: LoopStepper | None = None
+        self._drawn: dict[BallBeamParams, MujocoPlant] = {}  # drawn machines, oldest first
         self._reference: ReferenceCursor | None = None  # set by reset()
         self._r_ref = math.nan
         self._ultrasonic = math.nan  # the last ultrasonic reading, m
@@ -146,7 +150,7 @@ class BallBeamEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         sensors = o.sensors
         if o.randomize:  # a new machine, then the episode's draws, all from np_random
             drawn = draw_machine(o.params, rng)
-            self.plant = MujocoPlant(drawn, motor=o.motor)
+            self.plant = self._drawn_plant(drawn)
             sensors = dataclasses.replace(
                 sensors,
                 dropout_rate=drawn.sensor_dropout_rate,
@@ -167,6 +171,19 @@ class BallBeamEnv(gym.Env[NDArray[np.float64], NDArray[np.float32]]):
         self.plant.reset(x0, 0.0)
         self._r_ref = self._reference.at(0.0)
         return self._observe(), self._info(0.0)
+
+    def _drawn_plant(self, p: BallBeamParams) -> MujocoPlant:
+        """The plant of drawn machine ``p``: compiled once, kept for :data:`DRAWN_KEPT` draws.
+
+        A training iteration draws each of its machines once for every perturbed policy
+        (the same seeds); a plant is reset whole at each episode, so keeping it changes
+        nothing but the compile.
+        """
+        plant = self._drawn.pop(p, None) or MujocoPlant(p, motor=self.options.motor)
+        self._drawn[p] = plant  # the most recent last
+        if len(self._drawn) > DRAWN_KEPT:
+            del self._drawn[next(iter(self._drawn))]
+        return plant
 
     def step(
         self, action: NDArray[np.float32]
