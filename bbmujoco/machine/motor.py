@@ -39,25 +39,25 @@ MOTORS = ("callback", "native")
 USER_TAG = 5413.0  # marks our callback actuators in actuator_biasprm[:, 1]
 
 _lock = threading.Lock()
-_previous: dict[str, Callable | None] = {"bias": None}
+_previous_bias: Callable | None = None  # the bias callback installed before ours
 _installed = False
 
 
 def _bias(m: mujoco.MjModel, d: mujoco.MjData, actuator_id: int) -> float:
     back_emf, tag = m.actuator_biasprm[actuator_id, :2].tolist()
     if tag != USER_TAG:
-        fallback = _previous["bias"]
+        fallback = _previous_bias
         return fallback(m, d, actuator_id) if fallback else 0.0
     return back_emf * d.actuator_velocity[actuator_id]
 
 
 def install_callbacks() -> None:
     """Install the motor's bias callback (idempotent, process-global)."""
-    global _installed
+    global _installed, _previous_bias
     with _lock:
         if _installed:
             return
-        _previous["bias"] = mujoco.get_mjcb_act_bias()
+        _previous_bias = mujoco.get_mjcb_act_bias()
         mujoco.set_mjcb_act_bias(_bias)
         _installed = True
 
@@ -68,7 +68,7 @@ def uninstall_callbacks() -> None:
     with _lock:
         if not _installed:
             return
-        mujoco.set_mjcb_act_bias(_previous["bias"])
+        mujoco.set_mjcb_act_bias(_previous_bias)
         _installed = False
 
 

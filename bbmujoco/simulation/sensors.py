@@ -140,7 +140,7 @@ class SensorModel:
         self.rng = rng
         self.half_width = 0.5 * config.ultrasonic_error_fraction * p.beam_length
         self.beam_length = p.beam_length
-        self._quantum = config.encoder_quantum
+        self.quantum = config.encoder_quantum  # rad, one encoder count
         self.period_steps = max(config.steps(config.ultrasonic_period), 1)
         self.delay_steps = config.steps(config.ultrasonic_delay)
 
@@ -151,7 +151,7 @@ class SensorModel:
         ``period_steps`` steps, of ``r_history[k - delay_steps]``: ``r_history[j]`` is the
         true r at step j (j <= k), and before the run it is r at step 0.
         """
-        q = self._quantum
+        q = self.quantum
         return q * round(theta / q), self.ball(k, r_history)
 
     def ball(self, k: int, r_history: Sequence[float]) -> float | None:
@@ -199,7 +199,7 @@ class SensorBank:
         self, models: Sequence[SensorModel], r_history: Sequence[Sequence[float]], periods: int
     ) -> None:
         self.models = list(models)
-        self.quantum = np.array([m._quantum for m in self.models])
+        self.quantum = np.array([m.quantum for m in self.models])
         self.period_steps = np.array([m.period_steps for m in self.models])
         self.k = len(r_history[0]) - 1  # the last instant read
         if any(len(h) != self.k + 1 for h in r_history):
