@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -29,6 +30,9 @@ from bbmujoco.simulation.plant import steps_per
 from bbmujoco.simulation.reference import Reference
 from controllers import Controller
 
+if TYPE_CHECKING:
+    from bbmujoco.learning.rollout import Trace
+
 
 def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, float]:
     """Best rate of each ``work`` (which returns its step count) over ``rounds``, steps/s.
@@ -45,7 +49,7 @@ def _best_rates(works: dict[str, Callable[[], int]], rounds: int) -> dict[str, f
     return best
 
 
-def _bare(plant: MujocoPlant, nstep: int, r: float = 0.5) -> Callable[[], int]:
+def _bare(plant: MujocoPlant, nstep: int, r: float) -> Callable[[], int]:
     """Bare stepping in C of ``plant`` from its trim at ``r`` m."""
     op = trim(plant, r)
     m, d = plant.model, plant.data
@@ -65,17 +69,16 @@ def bare_rate(p: BallBeamParams, nstep: int = 2000, rounds: int = 3) -> float:
     return _best_rates({"bare": work}, rounds)["bare"]
 
 
-def _ars_rollout(
-    p: BallBeamParams, timestep: float, quick: bool
-) -> Callable[[dict[str, float]], int] | None:
+def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[Trace], int] | None:
     """One ARS iteration's episodes, batched: the shipped policy, perturbed as in training.
 
     As :func:`~bbmujoco.learning.ars.train` lays them out: every direction, plus and minus,
     on each of the iteration's episodes (64 by default; ``quick``: a quarter of the directions).
 
     Timed whole, the episodes' set-up (a drawn machine compiled for each) included; the work
-    adds its batch's stepping time to the ``"physics"`` entry of the dict it is handed. None
-    without the ``gym`` extra or a shipped policy for ``p``'s rig.
+    fills the :class:`~bbmujoco.learning.rollout.Trace` it is handed (its batch's stepping
+    time, and what it stepped). None without the ``gym`` extra or a shipped policy for
+    ``p``'s rig.
     """
     try:
         from bbmujoco.learning.ars import ArsSettings
@@ -96,33 +99,45 @@ def _ars_rollout(
     periods = s.periods
     scale = policy.scale()
 
-    def work(timings: dict[str, float]) -> int:
-        episodes = rollout(make_env(rig), seeds, gains, scale, periods, timings=timings)
+    def work(trace: Trace) -> int:
+        episodes = rollout(make_env(rig), seeds, gains, scale, periods, trace=trace)
         return int(episodes.periods.sum()) * steps_per(policy.period, timestep)
 
     return work
 
 
 def _ars_rates(
-    work: Callable[[dict[str, float]], int], bare: Callable[[], int], rounds: int
+    work: Callable[[Trace], int], bare: Callable[[], int], rounds: int
 ) -> dict[str, float]:
-    """The batched rollout's best rates over ``rounds``, steps/s: whole, and its physics alone.
+    """The batched rollout's best rates over ``rounds``, steps/s, and bare stepping's beside.
 
-    Bare stepping (``bare``) runs before and after each iteration, and its best rate over
-    these rounds is returned too (``mj_step_per_s``), so the iterations are compared with
-    bare stepping timed in the same minutes.
+    ``ars_rollout_steps_per_s`` is the whole iteration, ``ars_physics_steps_per_s`` its
+    batch's steps alone, ``ars_replay_steps_per_s`` the same episodes stepped again by bare
+    ``mj_step`` on one core (:func:`~bbmujoco.learning.rollout.replay`: the same drawn
+    machines, states and controls). Bare stepping of the nominal machine (``bare``) runs
+    before and after each iteration, and its best rate over these rounds is returned too
+    (``mj_step_per_s``), so the iterations are compared with bare stepping timed in the
+    same minutes.
     """
-    whole = physics = 0.0
+    from bbmujoco.learning.rollout import Trace, replay
+
+    whole = physics = same_work = 0.0
     bare_rates = _best_rates({"mj_step_per_s": bare}, rounds=1)
     for _ in range(rounds):
-        timings = {"physics": 0.0}
+        trace = Trace()
         start = time.perf_counter()
-        steps = work(timings)
+        steps = work(trace)
         whole = max(whole, steps / (time.perf_counter() - start))
-        physics = max(physics, steps / timings["physics"])
+        physics = max(physics, steps / trace.physics)
+        same_work = max(same_work, steps / replay(trace)[0])
         after = _best_rates({"mj_step_per_s": bare}, rounds=1)["mj_step_per_s"]
         bare_rates["mj_step_per_s"] = max(bare_rates["mj_step_per_s"], after)
-    return {"ars_rollout_steps_per_s": whole, "ars_physics_steps_per_s": physics, **bare_rates}
+    return {
+        "ars_rollout_steps_per_s": whole,
+        "ars_physics_steps_per_s": physics,
+        "ars_replay_steps_per_s": same_work,
+        **bare_rates,
+    }
 
 
 def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> dict[str, float]:
@@ -131,16 +146,17 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         seconds = 2.0
     plant = make_plant("mujoco", p, motor="native")
     nstep = round(seconds / plant.timestep)
-    d = design(plant, 0.5)
+    mid, target = 0.5 * p.beam_length, 0.6 * p.beam_length  # from mid-beam, a step up
+    d = design(plant, mid)
     lqg = d.lqg(p)  # built once: the loop resets it; the bench times the loop alone
 
     def closed_loop() -> int:
         simulate(
             plant,
             lqg,
-            [0.0, 0.0, 0.5, 0.0],
+            [0.0, 0.0, mid, 0.0],
             seconds,
-            reference=Reference.constant(0.6),
+            reference=Reference.constant(target),
             noise=0.01,
             saturation=4.0,
             seed=1,
@@ -148,7 +164,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         return nstep
 
     works = {"closed_loop_steps_per_s": closed_loop}
-    env_loop = _env_loop(p, lqg, seconds)
+    env_loop = _env_loop(p, lqg, seconds, mid, target)
     if env_loop is not None:  # the gym extra is installed
         works["env_steps_per_s"] = env_loop
     batch = make_batch("mujoco", p, 16 if quick else 64)
@@ -157,11 +173,12 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         monte_carlo(batch, d, 0.01, seed=1, runs=batch.nsim, duration=seconds, settle=0.0)
         return batch.nsim * nstep
 
-    bare = _bare(plant, nstep)  # the closed loop's own plant: the same mjData, layout luck shared
+    # the closed loop's own plant: the same mjData, layout luck shared
+    bare = _bare(plant, nstep, mid)
     rates = _best_rates(
         {
             "mj_step_per_s": bare,
-            "callback_motor_steps_per_s": _bare(MujocoPlant(p, motor="callback"), nstep),
+            "callback_motor_steps_per_s": _bare(MujocoPlant(p, motor="callback"), nstep, mid),
             **works,
             "batch_steps_per_s": batched,
         },
@@ -169,16 +186,16 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     )
 
     ode = make_plant("ode", p)
-    d_ode = design(ode, 0.5)
+    d_ode = design(ode, mid)
     ode_seconds = seconds / 4  # RK4 in Python: a shorter run
 
     def ode_loop() -> int:
         simulate(
             ode,
             d_ode.state_feedback(),
-            [0.0, 0.0, 0.5, 0.0],
+            [0.0, 0.0, mid, 0.0],
             ode_seconds,
-            reference=Reference.constant(0.6),
+            reference=Reference.constant(target),
             saturation=4.0,
         )
         return round(ode_seconds / ode.timestep)
@@ -194,6 +211,10 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         rates.update(ars)
         for part in ("rollout", "physics"):  # the whole iteration, and its batch's steps alone
             rates[f"ars_{part}_over_mj_step"] = rates[f"ars_{part}_steps_per_s"] / ars_bare
+            # against bare mj_step doing the same work: the drawn machines' own steps
+            rates[f"ars_{part}_over_replay"] = (
+                rates[f"ars_{part}_steps_per_s"] / rates["ars_replay_steps_per_s"]
+            )
     rates.update(_render_fps(p, 30 if quick else 120))
     solve_case = "step-0.5-0.3" if quick else "step-0.2-0.8"
     rates.update(_solve_ms(p, "mpc", solve_case))
@@ -206,9 +227,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         rates["mpc_solve_ms_p99"] + rates["physics_ms_per_period"]
     ) / (1e3 * SAMPLE_PERIOD)
     # the NMPC solves once per its own period (holding its move): its solve against that
-    rates["nmpc_p99_over_period"] = rates["nmpc_solve_ms_p99"] / (
-        1e3 * catalog.TRACKING.mpc_period
-    )
+    rates["nmpc_p99_over_period"] = rates["nmpc_solve_ms_p99"] / (1e3 * catalog.TRACKING.mpc_period)
     rates["real_time_factor"] = rates["closed_loop_steps_per_s"] * plant.timestep
     rates["closed_loop_over_mj_step"] = rates["closed_loop_steps_per_s"] / rates["mj_step_per_s"]
     rates["batch_over_mj_step"] = rates["batch_steps_per_s"] / rates["mj_step_per_s"]
@@ -221,13 +240,13 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
 
 
 def _env_loop(
-    p: BallBeamParams, controller: Controller, seconds: float
+    p: BallBeamParams, controller: Controller, seconds: float, r0: float, target: float
 ) -> Callable[[], int] | None:
     """The closed loop's run through the Gymnasium env, its controller as the policy.
 
     The same machine (native motor), controller, reference, noise and seed as the closed
-    loop, made by ``gymnasium.make`` (with its wrappers, as a user makes it). None without
-    the ``gym`` extra.
+    loop (from ``r0`` towards ``target``, m), made by ``gymnasium.make`` (with its wrappers,
+    as a user makes it). None without the ``gym`` extra.
     """
     try:
         import gymnasium
@@ -240,8 +259,8 @@ def _env_loop(
         ENV_ID,
         params=p,
         motor="native",
-        r0=0.5,
-        reference=0.6,
+        r0=r0,
+        reference=target,
         noise=0.01,
         max_episode_steps=periods,
     )
@@ -288,11 +307,12 @@ def _render_fps(p: BallBeamParams, frames: int) -> dict[str, float]:
     except RenderUnavailable:
         return {"render_fps": nan, "render_fps_bare": nan, "render_fps_ratio": nan}
     thetas = np.linspace(-0.3, 0.3, frames)
+    mid = 0.5 * p.beam_length
 
     def work(replayer: Replayer) -> Callable[[], int]:
         def run() -> int:
             for th in thetas:
-                replayer.frame(th, 0.5, r_ref=0.5)
+                replayer.frame(th, mid, r_ref=mid)
             return frames
 
         return run

@@ -20,7 +20,7 @@ from bbmujoco.learning.policy import (
     shipped,
     voltages,
 )
-from bbmujoco.learning.rollout import make_env, rollout
+from bbmujoco.learning.rollout import Trace, make_env, replay, rollout
 from bbmujoco.machine.params import load_params
 from bbmujoco.simulation.models import make_plant
 from tests.cli_runner import run_in_process
@@ -70,6 +70,27 @@ def test_batched_rollout_gives_the_env_rewards_bit_for_bit(rig):
         assert episodes.periods[i] == steps
     assert episodes.env_return[0] > episodes.env_return[1]
     assert env._stepper.plant is env._drawn_plant(env._stepper.plant.params)  # kept, not rebuilt
+
+
+def test_bare_stepping_of_a_traced_rollout_replays_its_episodes_bit_for_bit():
+    """``bench`` sets the rollout against bare ``mj_step`` doing the same work: a trace
+    changes no episode, and its replay, one episode at a time on the recorded controls,
+    ends every episode where the batch did, an early-ended one included."""
+    held = SHIPPED.gains
+    gains, seeds, periods = np.array([held, -3.0 * held, 1.1 * held]), [5, 6, 5], 120
+    env = make_env("report", noise=0.01)
+    plain = rollout(env, seeds, gains, SHIPPED.scale(), periods)
+    trace = Trace()
+    traced = rollout(env, seeds, gains, SHIPPED.scale(), periods, trace=trace)
+    assert traced.J.tolist() == plain.J.tolist()
+    assert traced.periods.tolist() == plain.periods.tolist()
+    assert plain.periods.min() < periods == plain.periods.max()  # one ended early
+    assert (trace.steps == 10 * plain.periods).all() and trace.physics > 0
+    assert np.unique(trace.controls[0, :10]).size > 1  # the motor noise, held within a period
+    seconds, finals = replay(trace)
+    assert seconds > 0
+    np.testing.assert_array_equal(finals, trace.finals)
+    assert not np.array_equal(finals[0], finals[2])  # one machine, two policies' controls
 
 
 def test_an_episode_does_not_depend_on_its_batch():
@@ -168,9 +189,7 @@ def test_the_learning_curve_is_drawn_from_the_shipped_record(tmp_path):
     from bbmujoco.learning.policy import policy_file
 
     policy.write_bytes(policy_file("report").read_bytes())
-    res = run_in_process(
-        "train", "--replot", policy, "--figure", out, "--baseline", baseline
-    )
+    res = run_in_process("train", "--replot", policy, "--figure", out, "--baseline", baseline)
     assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 10_000
 

@@ -12,8 +12,10 @@ pytestmark = pytest.mark.slow  # runs the bench's command line
 
 
 def test_bench_quick_json():
+    """On the BB01 (the README's commands run the report's rig's bench): every rate, and
+    the positions it runs at follow the beam's length."""
     res = subprocess.run(
-        [sys.executable, "-m", "bbmujoco", "bench", "--quick", "--json"],
+        [sys.executable, "-m", "bbmujoco", "bench", "--rig", "bb01", "--quick", "--json"],
         capture_output=True,
         text=True,
         timeout=600,
@@ -48,9 +50,12 @@ def test_bench_quick_json():
     assert 0 < rates["callback_over_native"] < 1.5
     assert 0 < rates["batch_over_mj_step"] < 1.5 * (os.cpu_count() or 1)
     # the batched ARS rollout: its batch's stepping is part of its time, so the physics alone
-    # runs at least as fast as the whole iteration, and no faster than a core per thread
+    # runs at least as fast as the whole iteration, and no faster than a core per thread,
+    # against the nominal machine at rest and against bare stepping of the very same work
     assert rates["ars_physics_steps_per_s"] >= rates["ars_rollout_steps_per_s"] > 0
     assert rates["ars_physics_over_mj_step"] < 1.5 * (os.cpu_count() or 1)
+    assert rates["ars_replay_steps_per_s"] > 0
+    assert rates["ars_physics_over_replay"] < 1.5 * (os.cpu_count() or 1)
     assert rates["real_time_factor"] > 1  # 100 Hz control on 1 kHz physics, faster than life
     # the env runs the closed loop's very run with more Python around it: an env that
     # skipped physics would be several times faster (the claimed bound, 1.5, is measured

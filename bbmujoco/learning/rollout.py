@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import mujoco.batch
+import mujoco.rollout
 import numpy as np
 from numpy.typing import NDArray
 
@@ -65,6 +66,41 @@ class Episodes:
     squares: NDArray[np.float64]
 
 
+@dataclass
+class Trace:
+    """What a :func:`rollout`'s batch stepped, recorded for ``bench`` to time it again.
+
+    :func:`replay_rate` steps the same episodes bare, on one core, so the batched rollout
+    can be set against bare ``mj_step`` doing the very same work.
+
+    Attributes
+    ----------
+    physics : float
+        Wall time spent in the batch's steps, s.
+    models : list of MjModel
+        Each episode's drawn machine.
+    starts : ndarray (n, nstate)
+        Each episode's full physics state (``mjSTATE_FULLPHYSICS``) at its first step.
+    warmstarts : ndarray (n, nv)
+        Each episode's ``qacc_warmstart`` at its first step.
+    controls : ndarray (n, steps, nu)
+        The controls (voltage plus motor noise) each episode held at each physics step, V;
+        episode ``i`` took the first ``steps[i]`` of them.
+    steps : ndarray (n,)
+        Physics steps each episode took.
+    finals : ndarray (n, nq + nv)
+        Each episode's ``qpos`` and ``qvel`` at its end.
+    """
+
+    physics: float = 0.0
+    models: list[mujoco.MjModel] = field(default_factory=list)
+    starts: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
+    warmstarts: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
+    controls: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0, 0)))
+    steps: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, dtype=np.int64))
+    finals: NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 0)))
+
+
 def worst_cost(beam_length: float, rated_voltage: float) -> float:
     """The most one instant on the beam can cost: the whole beam off, full voltage."""
     return TRACKING_WEIGHT_R * beam_length**2 + TRACKING_WEIGHT_U * rated_voltage**2
@@ -83,7 +119,7 @@ def rollout(
     periods: int,
     nthread: int = 0,
     end_at_failure: bool = True,
-    timings: dict[str, float] | None = None,
+    trace: Trace | None = None,
 ) -> Episodes:
     """Run episode ``env.reset(seed=seeds[i])`` under policy ``gains[i]``, all in lock step.
 
@@ -107,9 +143,9 @@ def rollout(
         BB01's margins), not only when the ball leaves the beam as the environment does:
         the rest is charged as failed, and the features' statistics never see a gear
         spinning round. False: the environment's episodes exactly.
-    timings : dict, optional
-        If given, the wall time spent in the batch's steps, s, is added to its
-        ``"physics"`` entry (``bench`` sets the physics alone beside the whole).
+    trace : Trace, optional
+        If given, filled with what the batch stepped and the time its steps took (``bench``
+        sets the physics alone beside the whole, and replays the episodes bare).
     """
     if env.options.motor != "native":
         raise ValueError(
@@ -156,6 +192,8 @@ def rollout(
         u = np.minimum(np.maximum(voltages(gains, z, scale, volts), -limit), limit)
         if k == 0:
             _start(batch, steppers, u, qpos, qvel, ctrl)
+            if trace is not None:
+                _trace_start(trace, batch, models, periods * first.schedule.n_sub)
         cost = tracking_cost(states[:, 2], r_ref, u)
         cost_sum += np.where(alive, cost, 0.0)
         start, chunks = first.schedule.period(k)
@@ -163,15 +201,15 @@ def rollout(
         with callbacks_suspended():
             for offset, nstep in chunks:
                 ctrl[:, 0] = u + noise[:, start + offset]
-                started = time.perf_counter()
-                try:
-                    batch.step(ids=ids, nstep=nstep)
-                except mujoco.batch.SimulationError as exc:
-                    raise SimulationDiverged(str(exc)) from None
-                if timings is not None:
-                    timings["physics"] = timings.get("physics", 0.0) + (
-                        time.perf_counter() - started
-                    )
+                if trace is None:
+                    _step(batch, ids, nstep)
+                else:
+                    step = int(trace.steps[ids[0]])  # episodes alive are in lock step
+                    trace.controls[ids, step : step + nstep] = ctrl[ids, None, :]
+                    started = time.perf_counter()
+                    _step(batch, ids, nstep)
+                    trace.physics += time.perf_counter() - started
+                    trace.steps[ids] += nstep
         new = state_map.minimal(qpos, qvel)
         states = np.where(alive[:, None], new, states)
         steps += alive
@@ -184,9 +222,73 @@ def rollout(
         if not alive.any():
             break
         theta, ball = sensors.read(states[:, 0], states[:, 2], alive)
+    if trace is not None:
+        trace.finals = np.concatenate([qpos, qvel], axis=1)
     worst = worst_cost(p.beam_length, volts)
     J = (cost_sum + (periods - steps) * worst) / periods + np.where(failed, FAILURE_PENALTY, 0.0)
     return Episodes(env_return, J, steps, sums, squares)
+
+
+def _step(batch: mujoco.batch.Batch, ids: NDArray[np.int32], nstep: int) -> None:
+    """``nstep`` physics steps of episodes ``ids``; a diverging one raises SimulationDiverged."""
+    try:
+        batch.step(ids=ids, nstep=nstep)
+    except mujoco.batch.SimulationError as exc:
+        raise SimulationDiverged(str(exc)) from None
+
+
+def _trace_start(
+    trace: Trace, batch: mujoco.batch.Batch, models: list[mujoco.MjModel], most_steps: int
+) -> None:
+    """Record each episode's machine and its state at the first step; size the controls."""
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+    starts, warmstarts = [], []
+    for i, model in enumerate(models):
+        data = batch.get_data(i)
+        state = np.empty(mujoco.mj_stateSize(model, spec))
+        mujoco.mj_getState(model, data, state, spec)
+        starts.append(state)
+        warmstarts.append(data.qacc_warmstart.copy())
+    trace.models = list(models)
+    trace.starts, trace.warmstarts = np.array(starts), np.array(warmstarts)
+    trace.controls = np.zeros((len(models), most_steps, models[0].nu))
+    trace.steps = np.zeros(len(models), dtype=np.int64)
+
+
+def replay(trace: Trace) -> tuple[float, NDArray[np.float64]]:
+    """The traced episodes stepped again by bare ``mj_step``, on one core.
+
+    Each episode runs from its first state with its recorded controls applied step by step,
+    in C (``mujoco.rollout`` on the calling thread, no Python between steps): the work the
+    rollout's batch did, without the batch, its threads or the Python around them.
+
+    Returns
+    -------
+    seconds : float
+        Wall time of the stepping alone, s.
+    finals : ndarray (n, nq + nv)
+        Each episode's ``qpos`` and ``qvel`` at its end, as :attr:`Trace.finals`.
+    """
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+    seconds, finals = 0.0, []
+    for i, model in enumerate(trace.models):
+        n = int(trace.steps[i])
+        data = mujoco.MjData(model)
+        controls = np.ascontiguousarray(trace.controls[i : i + 1, :n])
+        states = np.empty((1, n, mujoco.mj_stateSize(model, spec)))
+        started = time.perf_counter()
+        mujoco.rollout.rollout(
+            model,
+            data,
+            trace.starts[i : i + 1],
+            controls,
+            initial_warmstart=trace.warmstarts[i : i + 1],
+            state=states,
+        )
+        seconds += time.perf_counter() - started
+        mujoco.mj_setState(model, data, states[0, -1], spec)
+        finals.append(np.concatenate([data.qpos, data.qvel]))
+    return seconds, np.array(finals)
 
 
 def _start(batch, steppers, u, qpos, qvel, ctrl) -> None:
