@@ -7,7 +7,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SOURCES = [
     *ROOT.glob("*.md"),
     *ROOT.glob("docs/*.md"),
-    *ROOT.glob("mjcf/*"),
+    *(p for p in ROOT.glob("mjcf/*") if p.is_file()),  # not a __pycache__ of Python's
     *ROOT.glob("bbmujoco/**/*.py"),
     *ROOT.glob("controllers/**/*.py"),
     *ROOT.glob("tests/*.py"),
