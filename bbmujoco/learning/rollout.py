@@ -55,7 +55,7 @@ class Episodes:
         the run failed by the rig's rule.
     periods : ndarray (n,)
         Control periods stepped before the episode ended.
-    sums, squares : ndarray (n, 5)
+    sums, squares : ndarray (n, 6)
         Sums of the raw features and of their squares over the instants seen.
     """
 
@@ -70,7 +70,7 @@ class Episodes:
 class Trace:
     """What a :func:`rollout`'s batch stepped, recorded for ``bench`` to time it again.
 
-    :func:`replay_rate` steps the same episodes bare, on one core, so the batched rollout
+    :func:`replay` steps the same episodes bare, on one core, so the batched rollout
     can be set against bare ``mj_step`` doing the very same work.
 
     Attributes
@@ -276,16 +276,17 @@ def replay(trace: Trace) -> tuple[float, NDArray[np.float64]]:
         data = mujoco.MjData(model)
         controls = np.ascontiguousarray(trace.controls[i : i + 1, :n])
         states = np.empty((1, n, mujoco.mj_stateSize(model, spec)))
-        started = time.perf_counter()
-        mujoco.rollout.rollout(
-            model,
-            data,
-            trace.starts[i : i + 1],
-            controls,
-            initial_warmstart=trace.warmstarts[i : i + 1],
-            state=states,
-        )
-        seconds += time.perf_counter() - started
+        with callbacks_suspended():  # as the batch's: C stepping runs no Python callbacks
+            started = time.perf_counter()
+            mujoco.rollout.rollout(
+                model,
+                data,
+                trace.starts[i : i + 1],
+                controls,
+                initial_warmstart=trace.warmstarts[i : i + 1],
+                state=states,
+            )
+            seconds += time.perf_counter() - started
         mujoco.mj_setState(model, data, states[0, -1], spec)
         finals.append(np.concatenate([data.qpos, data.qvel]))
     return seconds, np.array(finals)
