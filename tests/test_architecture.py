@@ -128,6 +128,7 @@ def test_controllers_import_neither_mujoco_nor_bbmujoco():
             assert "import mujoco" not in path.read_text(), name
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_controllers_work_with_mujoco_blocked():
     code = (
         "import sys; sys.modules['mujoco'] = None\n"

@@ -389,6 +389,7 @@ def test_a_coarse_step_is_fine_without_noise(tmp_path):
     )
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_a_diverging_simulation_says_so_in_one_line(tmp_path, model):
     """MuJoCo's own warning reaches our one line; nothing lands in the working folder."""

@@ -110,6 +110,7 @@ def test_noiseless_lqg_reproduces_state_feedback_exactly(cls):
     assert abs(lqg_states[-1, 2] - 0.8) < 0.05
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_noisy_lqg_tracks_to_the_linear_steady_state():
     r_ref = 0.8
     Acl = PUBLISHED_A - np.outer(PUBLISHED_B, K)

@@ -141,6 +141,7 @@ def test_a_task_that_kills_every_worker_fails_the_computation():
         list(in_order(_dies, [()], 1, "a test", cluster.scheduler_address))
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_a_dead_local_worker_fails_the_computation(tmp_path):
     """The local pool does not retry: the run stops with the work named."""
     tasks = [(str(tmp_path / "died"), str(tmp_path / "finished"), 1)]

@@ -212,6 +212,7 @@ def test_a_parameter_file_changes_the_machine(tmp_path):
     assert env.plant.params.ball_mass == 0.2
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_render_draws_the_machine_and_the_readme_example_runs(tmp_path):
     env = envs.BallBeamEnv(render_mode="rgb_array", width=320, height=240, r0=0.5)
     env.reset(seed=0)

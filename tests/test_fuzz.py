@@ -76,6 +76,7 @@ def folder(tmp_path_factory):
     return tmp_path_factory.mktemp("fuzz")
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @FUZZ
 @given(key=st.sampled_from(field_names()), value=TOML_VALUES)
 def test_any_parameter_value_gives_a_trim_or_one_line(folder, key, value):
@@ -88,6 +89,7 @@ def test_any_parameter_value_gives_a_trim_or_one_line(folder, key, value):
         _one_line_refusal(code, err)
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @FUZZ
 @given(key=st.sampled_from(sorted(RANGES)), value=BAD_NUMBERS)
 def test_bad_numbers_are_refused_with_exit_2(folder, key, value):
@@ -134,6 +136,7 @@ BAD_TEXT = st.one_of(
 CHEAP = ("simulate", "--model", "ode", "--duration", "0.05")
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @FUZZ
 @given(
     flag=st.sampled_from(["--r0", "--noise", "--seed", "--saturation", "--r-lin", "--dt", "--ref"]),
@@ -151,6 +154,7 @@ def test_any_simulate_flag_value_gives_a_run_or_one_line(folder, flag, value, co
         assert not out.exists()
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @FUZZ
 @given(
     args=st.one_of(

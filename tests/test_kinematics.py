@@ -44,6 +44,7 @@ def test_closed_form_is_the_report_approximation(params):
     assert np.abs(exact.alpha - approx.alpha)[near].max() < 3e-4
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_exact_kinematics_match_mujocos_solved_linkage(params):
     """Hold the gear at theta, start the beam off the loop, let MuJoCo's solver close it."""
     spec = build_spec(params, motor="native")

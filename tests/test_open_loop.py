@@ -83,6 +83,7 @@ def test_exact_kinematics_ode_is_closer_to_mujoco_at_large_angles(params):
     assert err["exact"] < err["closed-form"]
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @pytest.mark.parametrize("model", ["mujoco", "ode"])
 def test_e4_published_offset_ball_leaves_the_free_end_near_17s(params, model):
     out = by_id("E4").measure(params, model, False)

@@ -159,6 +159,7 @@ def test_animate_bad_input_exit_2(tmp_path, closed_loop_run, case, message):
     assert not out.exists() and not list(tmp_path.glob(".v.mp4*"))
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_no_usable_opengl_names_the_package(tmp_path, closed_loop_run):
     res = _cli(
         "animate",

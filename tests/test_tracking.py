@@ -71,6 +71,7 @@ def test_e15_on_the_kalman_estimate_the_new_controllers_settle_as_on_the_true_st
     assert min(errors.values()) <= 2e-3, errors  # the best: 2 mm over the last 2 s
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 @pytest.mark.parametrize("name", NEW)
 def test_every_new_controller_stays_bounded_on_the_sine(name, params):
     score = benchmark.run_case(resolve(name), params, "sine+noise")
@@ -194,6 +195,7 @@ def test_the_extended_prediction_has_the_gear_rate_squared_terms(params):
         np.testing.assert_allclose(residual.accelerations(x, 0.8), exact, rtol=2e-3, atol=2e-5)
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_designs_on_one_plant_share_its_tables_and_run_as_on_their_own(params):
     """The tracking designs on a plant share its model tables (the dynamics map costs about
     2 s); a controller designed beside others runs bit for bit as one designed alone."""

@@ -47,6 +47,7 @@ def test_the_course_mat_log_reads_in_our_coordinates():
     assert 0.0 < np.nanmin(log.r) and np.nanmax(log.r) < p.beam_length
 
 
+@pytest.mark.slow  # over 2 s: the dev loop skips it
 def test_the_true_model_beats_the_guess_and_a_wrong_one(report_log):
     p = BallBeamParams()
     log = read_log(report_log, p)
