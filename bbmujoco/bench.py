@@ -3,7 +3,9 @@
 Every figure is measured in the same run on the same machine, so the ratios are what
 matters: the closed loop against bare stepping in C (what the controller, the sensors and
 the logging cost), the batch against bare stepping (what the second core brings), the
-Gymnasium environment against the closed loop (the same run, one ``step`` per period).
+Gymnasium environment against the closed loop (the same run, one ``step`` per period), an
+ARS training iteration's batched episodes against bare stepping of the nominal machine and
+of the very same episodes replayed on one core.
 """
 
 from __future__ import annotations
@@ -109,33 +111,50 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[T
 def _ars_rates(
     work: Callable[[Trace], int], bare: Callable[[], int], rounds: int
 ) -> dict[str, float]:
-    """The batched rollout's best rates over ``rounds``, steps/s, and bare stepping's beside.
+    """The batched rollout's rates over ``rounds``, steps/s, and bare stepping's beside.
 
-    ``ars_rollout_steps_per_s`` is the whole iteration, ``ars_physics_steps_per_s`` its
-    batch's steps alone, ``ars_replay_steps_per_s`` the same episodes stepped again by bare
-    ``mj_step`` on one core (:func:`~bbmujoco.learning.rollout.replay`: the same drawn
-    machines, states and controls). Bare stepping of the nominal machine (``bare``) runs
-    before and after each iteration, and its best rate over these rounds is returned too
-    (``mj_step_per_s``), so the iterations are compared with bare stepping timed in the
-    same minutes.
+    ``ars_rollout_steps_per_s`` is the whole iteration (its trace's recording included,
+    which ``train`` does not pay), ``ars_physics_steps_per_s`` its batch's steps alone,
+    ``ars_replay_steps_per_s`` the same episodes stepped again by bare ``mj_step`` on one
+    core right after (:func:`~bbmujoco.learning.rollout.replay`: the same drawn machines,
+    states and controls, checked to end where the batch's did); each is the best of the
+    rounds. ``ars_rollout_over_replay`` and ``ars_physics_over_replay`` are the best of the
+    rounds' own ratios, each iteration over its own replay. Bare stepping of the nominal
+    machine (``bare``) runs before and after each iteration, and its best rate over these
+    rounds is returned too (``mj_step_per_s``), so the iterations are compared with bare
+    stepping timed in the same minutes.
+
+    Raises
+    ------
+    RuntimeError
+        If a replay does not end every episode where the batch did (not the same work).
     """
     from bbmujoco.learning.rollout import Trace, replay
 
-    whole = physics = same_work = 0.0
+    best = dict.fromkeys(
+        ("whole", "physics", "replay", "whole_over_replay", "physics_over_replay"), 0.0
+    )
     bare_rates = _best_rates({"mj_step_per_s": bare}, rounds=1)
     for _ in range(rounds):
         trace = Trace()
         start = time.perf_counter()
         steps = work(trace)
-        whole = max(whole, steps / (time.perf_counter() - start))
-        physics = max(physics, steps / trace.physics)
-        same_work = max(same_work, steps / replay(trace)[0])
+        whole = steps / (time.perf_counter() - start)
+        seconds, finals = replay(trace)
+        if not np.array_equal(finals, trace.finals):
+            raise RuntimeError("bench: the bare replay did not end where the batch's episodes did")
+        rates = {"whole": whole, "physics": steps / trace.physics, "replay": steps / seconds}
+        rates["whole_over_replay"] = rates["whole"] / rates["replay"]
+        rates["physics_over_replay"] = rates["physics"] / rates["replay"]
+        best = {key: max(value, rates[key]) for key, value in best.items()}
         after = _best_rates({"mj_step_per_s": bare}, rounds=1)["mj_step_per_s"]
         bare_rates["mj_step_per_s"] = max(bare_rates["mj_step_per_s"], after)
     return {
-        "ars_rollout_steps_per_s": whole,
-        "ars_physics_steps_per_s": physics,
-        "ars_replay_steps_per_s": same_work,
+        "ars_rollout_steps_per_s": best["whole"],
+        "ars_physics_steps_per_s": best["physics"],
+        "ars_replay_steps_per_s": best["replay"],
+        "ars_rollout_over_replay": best["whole_over_replay"],
+        "ars_physics_over_replay": best["physics_over_replay"],
         **bare_rates,
     }
 
@@ -203,7 +222,7 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
     rates.update(_best_rates({"ode_steps_per_s": ode_loop}, rounds=2))
     ars_rollout = _ars_rollout(p, plant.timestep, quick)
     if ars_rollout is not None:  # ARS's batched episodes against bare stepping on one core
-        ars = _ars_rates(ars_rollout, bare, rounds=2)
+        ars = _ars_rates(ars_rollout, bare, rounds=2 if quick else 3)
         # against the best bare rate of the rounds above and of these: the machine's speed
         # moves by half within a minute, and a fast spell over the iterations alone would
         # flatter them (the other ratios keep the bare rate of their own rounds)
@@ -211,10 +230,6 @@ def run_bench(p: BallBeamParams, seconds: float = 10.0, quick: bool = False) -> 
         rates.update(ars)
         for part in ("rollout", "physics"):  # the whole iteration, and its batch's steps alone
             rates[f"ars_{part}_over_mj_step"] = rates[f"ars_{part}_steps_per_s"] / ars_bare
-            # against bare mj_step doing the same work: the drawn machines' own steps
-            rates[f"ars_{part}_over_replay"] = (
-                rates[f"ars_{part}_steps_per_s"] / rates["ars_replay_steps_per_s"]
-            )
     rates.update(_render_fps(p, 30 if quick else 120))
     solve_case = "step-0.5-0.3" if quick else "step-0.2-0.8"
     rates.update(_solve_ms(p, "mpc", solve_case))

@@ -19,9 +19,8 @@ import distributed
 
 from bbmujoco.analysis.parameter_study import monte_carlo, run_draw
 from bbmujoco.analysis.uncertainty import Uncertainty
-from bbmujoco.bench import _bare, _best_rates
+from bbmujoco.bench import bare_rate
 from bbmujoco.machine.params import BallBeamParams
-from bbmujoco.simulation.models import make_plant
 
 
 def _timed(names: list[str], p: BallBeamParams, draws: int, workers: int) -> tuple[float, list]:
@@ -50,8 +49,7 @@ def main() -> None:
     load_after = os.getloadavg()[0]
     if repr(results_one) != repr(results_two):  # repr: every float exactly, NaN included
         raise SystemExit("dask_bench: 1 and 2 workers gave different numbers")
-    plant = make_plant("mujoco", p)
-    mj_step = _best_rates({"mj_step": _bare(plant, 20_000)}, rounds=5)["mj_step"]
+    mj_step = bare_rate(p, 20_000, rounds=5)
     out = {
         "draws": args.draws,
         "controllers": names,

@@ -86,7 +86,7 @@ def test_bare_stepping_of_a_traced_rollout_replays_its_episodes_bit_for_bit():
     assert traced.periods.tolist() == plain.periods.tolist()
     assert plain.periods.min() < periods == plain.periods.max()  # one ended early
     assert (trace.steps == 10 * plain.periods).all() and trace.physics > 0
-    assert np.unique(trace.controls[0, :10]).size > 1  # the motor noise, held within a period
+    assert np.unique(trace.controls[0, :10]).size > 1  # a new noise sample within the period
     seconds, finals = replay(trace)
     assert seconds > 0
     np.testing.assert_array_equal(finals, trace.finals)

@@ -6,7 +6,14 @@ import numpy as np
 import pytest
 
 from bbmujoco.machine.params import BallBeamParams
-from bbmujoco.simulation.sensors import SensorBank, SensorConfig, SensorModel
+from bbmujoco.simulation.sensors import (
+    DROPPED,
+    MEASURED,
+    OUTLIER,
+    SensorBank,
+    SensorConfig,
+    SensorModel,
+)
 
 RUNS, INSTANTS = 5, 400
 
@@ -45,8 +52,28 @@ def test_the_bank_reads_each_run_as_its_own_model(sensor, flaws):
             compared += want_ball is not None
         assert np.isnan(ball[~runs]).all()
     assert compared > 50
-    # a dead run's generator was left where it stopped: it draws on as its model would
+    # the readings were drawn ahead: a generator is left where its model, read to the end
+    # alone, leaves its own
+    for k in range(stops[3] + 1, INSTANTS + 1):  # the bank drew for INSTANTS instants on
+        alone[3].ball(k, histories[3] + [0.5] * (k + 1 - len(histories[3])))
     assert together[3].rng.uniform() == alone[3].rng.uniform()
+
+
+def test_a_drawn_reading_is_the_one_the_model_draws_at_its_turn():
+    """``ball_draws`` consumes the generator as ``ball`` does, one reading due at a time."""
+    p = BallBeamParams(ball_sensor="analog", ball_sensor_noise=1e-3)
+    config = SensorConfig(**{**vars(SensorConfig.for_params(p)), "dropout_rate": 0.3})
+    ahead, one_by_one = _models(config, p)[:2]
+    one_by_one.rng = np.random.default_rng([7, 0])  # the same stream as ahead's
+    draws = ahead.ball_draws(50)
+    readings = [one_by_one.ball(k, [0.25] * (k + 1)) for k in range(50)]
+    assert [r is None for r in readings] == (draws[:, 0] == DROPPED).tolist()
+    assert 5 < sum(r is None for r in readings) < 30
+    measured = [r for r in readings if r is not None]
+    assert (
+        measured
+        == (0.25 + draws[draws[:, 0] == MEASURED, 1] + draws[draws[:, 0] == MEASURED, 2]).tolist()
+    )
 
 
 def test_a_bank_of_runs_at_different_instants_is_refused():
@@ -54,3 +81,21 @@ def test_a_bank_of_runs_at_different_instants_is_refused():
     models = _models(SensorConfig.for_params(p), p)[:2]
     with pytest.raises(ValueError, match="the same instants"):
         SensorBank(models, [[0.5], [0.5, 0.5]], 10)
+
+
+def test_the_draws_are_numpys_uniform_and_normal_written_out():
+    """The sensor draws ``uniform(low, high)`` and ``normal(0, s)`` as numpy computes them:
+    the very numbers of the calls, for every draw of a long mixed stream."""
+    p = BallBeamParams(ball_sensor="analog", ball_sensor_noise=1e-3)
+    flaws = {"dropout_rate": 0.2, "outlier_rate": 0.1, "ultrasonic_error_fraction": 0.02}
+    model = SensorModel(p, SensorConfig(**{**vars(SensorConfig.for_params(p)), **flaws}), None)
+    model.rng = np.random.default_rng(11)
+    reference, hw, c = np.random.default_rng(11), model.half_width, model.config
+    for kind, a, b in model.ball_draws(20_000).tolist():
+        if reference.uniform() < c.dropout_rate:
+            assert kind == DROPPED
+        elif reference.uniform() < c.outlier_rate:
+            assert (kind, a) == (OUTLIER, reference.uniform(0.0, p.beam_length))
+        else:
+            assert (kind, a) == (MEASURED, reference.uniform(-hw, hw))
+            assert b == reference.normal(0.0, c.ball_noise)

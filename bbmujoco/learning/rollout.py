@@ -83,7 +83,7 @@ class Trace:
         Each episode's full physics state (``mjSTATE_FULLPHYSICS``) at its first step.
     warmstarts : ndarray (n, nv)
         Each episode's ``qacc_warmstart`` at its first step.
-    controls : ndarray (n, steps, nu)
+    controls : ndarray (n, periods * steps per period, nu)
         The controls (voltage plus motor noise) each episode held at each physics step, V;
         episode ``i`` took the first ``steps[i]`` of them.
     steps : ndarray (n,)
@@ -145,7 +145,8 @@ def rollout(
         spinning round. False: the environment's episodes exactly.
     trace : Trace, optional
         If given, filled with what the batch stepped and the time its steps took (``bench``
-        sets the physics alone beside the whole, and replays the episodes bare).
+        sets the physics alone beside the whole, and replays the episodes bare); its
+        recording costs the call a little time, which ``train`` does not pay.
     """
     if env.options.motor != "native":
         raise ValueError(
@@ -253,14 +254,21 @@ def _trace_start(
     trace.starts, trace.warmstarts = np.array(starts), np.array(warmstarts)
     trace.controls = np.zeros((len(models), most_steps, models[0].nu))
     trace.steps = np.zeros(len(models), dtype=np.int64)
+    trace.physics = 0.0
 
 
 def replay(trace: Trace) -> tuple[float, NDArray[np.float64]]:
     """The traced episodes stepped again by bare ``mj_step``, on one core.
 
     Each episode runs from its first state with its recorded controls applied step by step,
-    in C (``mujoco.rollout`` on the calling thread, no Python between steps): the work the
-    rollout's batch did, without the batch, its threads or the Python around them.
+    in C (``mujoco.rollout`` on the calling thread, no Python between steps, nothing
+    recorded): the work the rollout's batch did, without the batch, its threads or the
+    Python around them.
+
+    Parameters
+    ----------
+    trace : Trace
+        What a :func:`rollout` recorded.
 
     Returns
     -------
@@ -269,26 +277,32 @@ def replay(trace: Trace) -> tuple[float, NDArray[np.float64]]:
     finals : ndarray (n, nq + nv)
         Each episode's ``qpos`` and ``qvel`` at its end, as :attr:`Trace.finals`.
     """
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+    spec = mujoco.mjtState.mjSTATE_CTRL.value
     seconds, finals = 0.0, []
-    for i, model in enumerate(trace.models):
-        n = int(trace.steps[i])
-        data = mujoco.MjData(model)
-        controls = np.ascontiguousarray(trace.controls[i : i + 1, :n])
-        states = np.empty((1, n, mujoco.mj_stateSize(model, spec)))
-        with callbacks_suspended():  # as the batch's: C stepping runs no Python callbacks
-            started = time.perf_counter()
-            mujoco.rollout.rollout(
-                model,
-                data,
-                trace.starts[i : i + 1],
-                controls,
-                initial_warmstart=trace.warmstarts[i : i + 1],
-                state=states,
-            )
-            seconds += time.perf_counter() - started
-        mujoco.mj_setState(model, data, states[0, -1], spec)
-        finals.append(np.concatenate([data.qpos, data.qvel]))
+    runner = mujoco.rollout.Rollout(nthread=0)  # no pool: the calling thread steps
+    try:
+        for i, model in enumerate(trace.models):
+            n = int(trace.steps[i])
+            data = mujoco.MjData(model)
+            controls = np.ascontiguousarray(trace.controls[i : i + 1, :n])
+            start = np.ascontiguousarray(trace.starts[i : i + 1])
+            warmstart = np.ascontiguousarray(trace.warmstarts[i : i + 1])
+            with callbacks_suspended():  # as the batch's: C stepping runs no Python callbacks
+                started = time.perf_counter()
+                runner.rollout(
+                    [model],
+                    [data],
+                    start,
+                    controls,
+                    control_spec=spec,
+                    skip_checks=True,
+                    nstep=n,
+                    initial_warmstart=warmstart,
+                )
+                seconds += time.perf_counter() - started
+            finals.append(np.concatenate([data.qpos, data.qvel]))  # left at its last step
+    finally:
+        runner.close()
     return seconds, np.array(finals)
 
 

@@ -32,6 +32,9 @@ from bbmujoco.errors import UserError
 from bbmujoco.machine.params import BallBeamParams
 from controllers import ENCODER_QUANTUM, quantization_variance
 
+#: What a ball reading due turned out to be (:meth:`SensorModel.ball_draws`).
+MEASURED, DROPPED, OUTLIER = 0, 1, 2
+
 #: The control period and the encoder's sampling period, s (100 Hz).
 CONTROL_PERIOD = 0.01
 
@@ -158,31 +161,54 @@ class SensorModel:
         """The ball sensor's reading at control step ``k`` (m), or None when none arrives.
 
         ``r_history`` as for :meth:`read`. A reading due draws from the sensor's generator
-        (its flaws, then its errors), so the readings depend on the seed only.
+        (:meth:`ball_draws`), so the readings depend on the seed only.
         """
         if k % self.period_steps:
             return None
-        c, rng = self.config, self.rng
-        if c.dropout_rate and rng.uniform() < c.dropout_rate:
+        kind, a, b = self._draw()
+        if kind == DROPPED:
             return None
-        if c.outlier_rate and rng.uniform() < c.outlier_rate:
-            noisy = rng.uniform(0.0, self.beam_length)
-        else:
-            noisy = r_history[max(k - self.delay_steps, 0)]
-            if self.half_width:
-                noisy += rng.uniform(-self.half_width, self.half_width)
-            if c.ball_noise:
-                noisy += rng.normal(0.0, c.ball_noise)
-        res = c.ultrasonic_resolution
+        noisy = a if kind == OUTLIER else r_history[max(k - self.delay_steps, 0)] + a + b
+        res = self.config.ultrasonic_resolution
         return res * round(noisy / res) if res > 0 else noisy
+
+    def ball_draws(self, count: int) -> NDArray[np.float64]:
+        """The random part of the next ``count`` ball readings due, drawn as :meth:`ball` does.
+
+        Row ``j`` is ``(kind, a, b)``: :data:`MEASURED` with the uniform error and the
+        Gaussian noise added to the true r (m, zero for an error the sensor lacks),
+        :data:`OUTLIER` with its reading (m, uniform over the beam) or :data:`DROPPED`.
+        Drawing ahead leaves the generator where ``count`` calls of :meth:`ball` would.
+        """
+        return np.array([self._draw() for _ in range(count)], dtype=float).reshape(count, 3)
+
+    def _draw(self) -> tuple[int, float, float]:
+        """One reading's draws: its flaws first (a dropout, an outlier), then its errors.
+
+        ``rng.uniform(low, high)`` and ``rng.normal(0, s)`` written out as numpy computes
+        them, ``low + (high - low) * random()`` and ``0 + s * standard_normal()``: the same
+        numbers (``tests/test_sensor_bank.py``) at a third of the calls' cost.
+        """
+        c, rng = self.config, self.rng
+        if c.dropout_rate and rng.random() < c.dropout_rate:
+            return DROPPED, 0.0, 0.0
+        if c.outlier_rate and rng.random() < c.outlier_rate:
+            return OUTLIER, 0.0 + (self.beam_length - 0.0) * rng.random(), 0.0
+        hw = self.half_width
+        error = -hw + (hw - -hw) * rng.random() if hw else 0.0
+        noise = 0.0 + c.ball_noise * rng.standard_normal() if c.ball_noise else 0.0
+        return MEASURED, error, noise
 
 
 class SensorBank:
     """The sensors of many runs read at once, each run's exactly as its own model reads them.
 
     The encoders are quantized in numpy and the true r of every instant is kept in one
-    array; each ball reading due is drawn by its run's :meth:`SensorModel.ball`, from that
-    run's generator, so a run's readings are those of its model alone, bit for bit.
+    array. Each run's ball readings are drawn ahead, at construction, by its run's
+    :meth:`SensorModel.ball_draws` from that run's generator, in the order its model draws
+    them one reading at a time, and completed in numpy as the instants come, so a run's
+    readings are those of its model alone, bit for bit. The generators are left past the
+    ``periods`` instants.
 
     Parameters
     ----------
@@ -198,14 +224,21 @@ class SensorBank:
     def __init__(
         self, models: Sequence[SensorModel], r_history: Sequence[Sequence[float]], periods: int
     ) -> None:
-        self.models = list(models)
-        self.quantum = np.array([m.quantum for m in self.models])
-        self.period_steps = np.array([m.period_steps for m in self.models])
+        self.quantum = np.array([m.quantum for m in models])
+        self.period_steps = np.array([m.period_steps for m in models])
+        self.delay_steps = np.array([m.delay_steps for m in models])
+        self.resolution = np.array([m.config.ultrasonic_resolution for m in models])
         self.k = len(r_history[0]) - 1  # the last instant read
         if any(len(h) != self.k + 1 for h in r_history):
             raise ValueError("the runs of a sensor bank must have read the same instants")
-        self.r_history = np.empty((len(self.models), self.k + 1 + periods))
+        self.r_history = np.empty((len(models), self.k + 1 + periods))
         self.r_history[:, : self.k + 1] = r_history
+        # the readings due after instant k: number k // period + 1 on (instant 0 is number 0)
+        self._first_due = self.k // self.period_steps + 1
+        counts = (self.k + periods) // self.period_steps - self._first_due + 1
+        self._draws = np.zeros((len(models), int(counts.max(initial=0)), 3))
+        for i, (model, count) in enumerate(zip(models, counts.tolist(), strict=True)):
+            self._draws[i, :count] = model.ball_draws(count)
 
     def read(
         self, theta: NDArray[np.float64], r: NDArray[np.float64], runs: NDArray[np.bool_]
@@ -219,7 +252,7 @@ class SensorBank:
         r : ndarray (n,)
             The true ball positions, m (kept for the ball sensors' delay).
         runs : ndarray (n,) of bool
-            The runs whose ball sensor reads; the others' generators are not touched.
+            The runs whose ball sensor reads.
 
         Returns
         -------
@@ -232,10 +265,13 @@ class SensorBank:
         self.r_history[:, k] = r
         q = self.quantum
         encoder = q * np.round(theta / q) + 0.0  # + 0.0: a zero count reads +0.0, as round() does
-        ball = np.full(len(self.models), np.nan)
-        due = runs & (k % self.period_steps == 0)  # the others would return None at once
-        for i in np.flatnonzero(due).tolist():
-            reading = self.models[i].ball(k, self.r_history[i])
-            if reading is not None:
-                ball[i] = reading
+        ball = np.full(len(q), np.nan)
+        due = np.flatnonzero(runs & (k % self.period_steps == 0))
+        if due.size:
+            kind, a, b = self._draws[due, k // self.period_steps[due] - self._first_due[due]].T
+            true = self.r_history[due, np.maximum(k - self.delay_steps[due], 0)]
+            noisy = np.where(kind == OUTLIER, a, true + a + b)
+            res = self.resolution[due]
+            rounded = res * np.round(noisy / np.where(res > 0, res, 1.0)) + 0.0  # as round()
+            ball[due] = np.where(kind == DROPPED, np.nan, np.where(res > 0, rounded, noisy))
         return encoder, ball
