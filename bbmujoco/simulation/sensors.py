@@ -233,7 +233,7 @@ class SensorBank:
             raise ValueError("the runs of a sensor bank must have read the same instants")
         self.r_history = np.empty((len(models), self.k + 1 + periods))
         self.r_history[:, : self.k + 1] = r_history
-        # the readings due after instant k: number k // period + 1 on (instant 0 is number 0)
+        # reading j is due at instant j * period: draw those after the last instant read
         self._first_due = self.k // self.period_steps + 1
         counts = (self.k + periods) // self.period_steps - self._first_due + 1
         self._draws = np.zeros((len(models), int(counts.max(initial=0)), 3))
