@@ -71,16 +71,18 @@ def bare_rate(p: BallBeamParams, nstep: int = 2000, rounds: int = 3) -> float:
     return _best_rates({"bare": work}, rounds)["bare"]
 
 
-def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[Trace], int] | None:
+def _ars_rollout(
+    p: BallBeamParams, timestep: float, quick: bool
+) -> Callable[[Trace | None], int] | None:
     """One ARS iteration's episodes, batched: the shipped policy, perturbed as in training.
 
     As :func:`~bbmujoco.learning.ars.train` lays them out: every direction, plus and minus,
     on each of the iteration's episodes (64 by default; ``quick``: a quarter of the directions).
 
     Timed whole, the episodes' set-up (a drawn machine compiled for each) included; the work
-    fills the :class:`~bbmujoco.learning.rollout.Trace` it is handed (its batch's stepping
-    time, and what it stepped). None without the ``gym`` extra or a shipped policy for
-    ``p``'s rig.
+    fills the :class:`~bbmujoco.learning.rollout.Trace` it is handed, if one is (its batch's
+    stepping time, and what it stepped). None without the ``gym`` extra or a shipped policy
+    for ``p``'s rig.
     """
     try:
         from bbmujoco.learning.ars import ArsSettings
@@ -101,7 +103,7 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[T
     periods = s.periods
     scale = policy.scale()
 
-    def work(trace: Trace) -> int:
+    def work(trace: Trace | None) -> int:
         episodes = rollout(make_env(rig), seeds, gains, scale, periods, trace=trace)
         return int(episodes.periods.sum()) * steps_per(policy.period, timestep)
 
@@ -109,20 +111,22 @@ def _ars_rollout(p: BallBeamParams, timestep: float, quick: bool) -> Callable[[T
 
 
 def _ars_rates(
-    work: Callable[[Trace], int], bare: Callable[[], int], rounds: int
+    work: Callable[[Trace | None], int], bare: Callable[[], int], rounds: int
 ) -> dict[str, float]:
     """The batched rollout's rates over ``rounds``, steps/s, and bare stepping's beside.
 
-    ``ars_rollout_steps_per_s`` is the whole iteration (its trace's recording included,
-    which ``train`` does not pay), ``ars_physics_steps_per_s`` its batch's steps alone,
-    ``ars_replay_steps_per_s`` the same episodes stepped again by bare ``mj_step`` on one
-    core right after (:func:`~bbmujoco.learning.rollout.replay`: the same drawn machines,
-    states and controls, checked to end where the batch's did); each is the best of the
-    rounds. ``ars_rollout_over_replay`` and ``ars_physics_over_replay`` are the best of the
-    rounds' own ratios, each iteration over its own replay. Bare stepping of the nominal
-    machine (``bare``) runs before and after each iteration, and its best rate over these
-    rounds is returned too (``mj_step_per_s``), so the iterations are compared with bare
-    stepping timed in the same minutes.
+    Each round runs the iteration three ways in turn: as ``train`` runs it, timed whole
+    (``ars_rollout_steps_per_s``); again with a trace, its batch's steps timed alone
+    (``ars_physics_steps_per_s``); and the traced episodes stepped again by bare
+    ``mj_step`` on one core (``ars_replay_steps_per_s``,
+    :func:`~bbmujoco.learning.rollout.replay`: the same drawn machines, states and
+    controls, checked to end where the batch's did). Each rate is the best of the rounds;
+    ``ars_rollout_over_replay`` and ``ars_physics_over_replay`` are the medians of the
+    rounds' own ratios, each over its round's replay (a slow spell over one replay would
+    flatter the best of them). Bare stepping of the nominal machine
+    (``bare``) runs before and after each round, and its best rate over these rounds is
+    returned too (``mj_step_per_s``), so the iterations are compared with bare stepping
+    timed in the same minutes.
 
     Raises
     ------
@@ -131,30 +135,30 @@ def _ars_rates(
     """
     from bbmujoco.learning.rollout import Trace, replay
 
-    best = dict.fromkeys(
-        ("whole", "physics", "replay", "whole_over_replay", "physics_over_replay"), 0.0
-    )
+    best = dict.fromkeys(("whole", "physics", "replay"), 0.0)
+    ratios: dict[str, list[float]] = {"whole_over_replay": [], "physics_over_replay": []}
     bare_rates = _best_rates({"mj_step_per_s": bare}, rounds=1)
     for _ in range(rounds):
-        trace = Trace()
         start = time.perf_counter()
-        steps = work(trace)
+        steps = work(None)
         whole = steps / (time.perf_counter() - start)
+        trace = Trace()
+        work(trace)
         seconds, finals = replay(trace)
         if not np.array_equal(finals, trace.finals):
             raise RuntimeError("bench: the bare replay did not end where the batch's episodes did")
         rates = {"whole": whole, "physics": steps / trace.physics, "replay": steps / seconds}
-        rates["whole_over_replay"] = rates["whole"] / rates["replay"]
-        rates["physics_over_replay"] = rates["physics"] / rates["replay"]
         best = {key: max(value, rates[key]) for key, value in best.items()}
+        ratios["whole_over_replay"].append(rates["whole"] / rates["replay"])
+        ratios["physics_over_replay"].append(rates["physics"] / rates["replay"])
         after = _best_rates({"mj_step_per_s": bare}, rounds=1)["mj_step_per_s"]
         bare_rates["mj_step_per_s"] = max(bare_rates["mj_step_per_s"], after)
     return {
         "ars_rollout_steps_per_s": best["whole"],
         "ars_physics_steps_per_s": best["physics"],
         "ars_replay_steps_per_s": best["replay"],
-        "ars_rollout_over_replay": best["whole_over_replay"],
-        "ars_physics_over_replay": best["physics_over_replay"],
+        "ars_rollout_over_replay": float(np.median(ratios["whole_over_replay"])),
+        "ars_physics_over_replay": float(np.median(ratios["physics_over_replay"])),
         **bare_rates,
     }
 
