@@ -98,6 +98,22 @@ def test_on_time_periods_sleep_to_their_deadlines_and_none_is_late():
     assert pacer.real_time_factor == pytest.approx(1.0)
 
 
+def test_the_recent_worst_lag_is_read_while_the_loop_appends_to_the_log():
+    """The server reads the late periods' log while the loop's thread appends to it (a
+    loaded machine's live server died of "deque mutated during iteration"): an append in
+    the middle of the read, made here by the log's own comparison, breaks nothing."""
+    pacer = Pacer(0.01)
+
+    class AppendsWhenCompared(int):
+        def __gt__(self, other: object) -> bool:
+            pacer._late_log.append((pacer.periods, 0.001))  # the loop, mid-read
+            return int(self) > other
+
+    pacer.periods = 10
+    pacer._late_log.extend([(AppendsWhenCompared(9), 0.004), (10, 0.002)])
+    assert pacer.recent_worst(5) == pytest.approx(0.004)
+
+
 def test_a_late_period_is_counted_with_its_lag_and_the_loop_catches_up():
     clock = FakeClock()
     pacer = Pacer(0.01, clock, clock.sleep)

@@ -79,7 +79,9 @@ class Pacer:
     def recent_worst(self, periods: int) -> float:
         """The worst lag of the last ``periods`` periods, s (0 when none was late)."""
         since = self.periods - periods
-        return max((lag for k, lag in self._late_log if k > since), default=0.0)
+        # a copy, taken at once: the loop's thread appends to the log while the server reads
+        late = self._late_log.copy()
+        return max((lag for k, lag in late if k > since), default=0.0)
 
     def wait(self) -> float:
         """Close a period whose work is done: count it, wait for its deadline; return its lag."""
