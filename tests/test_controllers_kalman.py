@@ -1,5 +1,6 @@
 """Kalman estimation: the report's observer gain and the multi-rate, delayed-ultrasonic filters."""
 
+import importlib
 from dataclasses import replace
 
 import numpy as np
@@ -117,6 +118,26 @@ def test_periodic_steady_state_is_periodic(cls):
     np.testing.assert_allclose(wrapped, steady.P_prior[0], rtol=0, atol=1e-10 * np.max(wrapped))
     assert np.all(np.diag(steady.P_post[0]) <= np.diag(steady.P_prior[0]))
 
+
+
+def test_a_model_seen_before_gets_its_steady_state_kept_read_only_and_another_its_own():
+    # the module, not the function of the same name the package exports
+    mm = importlib.import_module("controllers.estimation.multirate_model")
+    model = multirate_model(RIG)
+    first = mm.periodic_kalman_gains(model)
+    again = mm.periodic_kalman_gains(multirate_model(RIG))  # equal arrays, new objects
+    assert again is first
+    with pytest.raises(ValueError, match="read-only"):
+        first.gains[0, 0, 0] = 1.0
+    fresh = mm._iterate_to_steady_state(model, 1e-12, 100_000)
+    for kept, computed in zip(
+        (first.gains, first.P_prior, first.P_post),
+        (fresh.gains, fresh.P_prior, fresh.P_post),
+        strict=True,
+    ):
+        assert np.array_equal(kept, computed)  # bit for bit: the cache changes no number
+    noisier = mm.periodic_kalman_gains(multirate_model(replace(RIG, Sw=2 * RIG.Sw)))
+    assert noisier is not first and not np.array_equal(noisier.gains, first.gains)
 
 def _simulate(rng, steps, r_ref):
     """Exact sampled linear plant under u = -K (x - [0, 0, r_ref(t), 0]), with rig sensors.

@@ -222,10 +222,21 @@ class PeriodicKalmanGains:
     P_post: NDArray[np.float64]
 
 
+#: Steady states already computed in this process (:func:`periodic_kalman_gains`), by
+#: their model's bytes; the oldest is dropped past :data:`_STEADY_STATES_KEPT`.
+_steady_states: dict[tuple, PeriodicKalmanGains] = {}
+_STEADY_STATES_KEPT = 64
+
+
 def periodic_kalman_gains(
     model: MultiRateModel, rtol: float = 1e-12, max_cycles: int = 100_000
 ) -> PeriodicKalmanGains:
     """Iterate the filter's Riccati recursion to its periodic steady state.
+
+    The recursion takes a few thousand small matrix steps (about 0.2-0.4 s), and the same
+    model is designed again and again (each LQG, each case of a benchmark), so the result
+    is kept per model, keyed by the bytes of everything the recursion reads: a model seen
+    before gets the very arrays computed for it, read-only.
 
     Parameters
     ----------
@@ -247,6 +258,24 @@ def periodic_kalman_gains(
     DesignError
         If the recursion has not converged after ``max_cycles`` cycles.
     """
+    key = (
+        model.r_period_steps,
+        model.Phi.shape,
+        *(a.tobytes() for a in (model.Phi, model.Qd, model.H, model.variances)),
+        rtol,
+        max_cycles,
+    )
+    if key not in _steady_states:
+        if len(_steady_states) >= _STEADY_STATES_KEPT:
+            _steady_states.pop(next(iter(_steady_states)), None)
+        _steady_states[key] = _iterate_to_steady_state(model, rtol, max_cycles)
+    return _steady_states[key]
+
+
+def _iterate_to_steady_state(
+    model: MultiRateModel, rtol: float, max_cycles: int
+) -> PeriodicKalmanGains:
+    """:func:`periodic_kalman_gains` computed: the recursion from ``P = I``, arrays read-only."""
     N, n = model.r_period_steps, len(model.Phi)
     gains = np.zeros((N, n, 2))
     P_prior = np.zeros((N, n, n))
@@ -266,5 +295,7 @@ def periodic_kalman_gains(
             gains[phase][:, rows] = gain
             P = predict_covariance(model, P_post[phase])
         if np.max(np.abs(P - start)) <= rtol * np.max(np.abs(P)):
+            for steady in (gains, P_prior, P_post):
+                steady.flags.writeable = False
             return PeriodicKalmanGains(gains=gains, P_prior=P_prior, P_post=P_post)
     raise DesignError(f"the multi-rate Riccati recursion did not converge in {max_cycles} cycles")
