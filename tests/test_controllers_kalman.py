@@ -119,7 +119,6 @@ def test_periodic_steady_state_is_periodic(cls):
     assert np.all(np.diag(steady.P_post[0]) <= np.diag(steady.P_prior[0]))
 
 
-
 def test_a_model_seen_before_gets_its_steady_state_kept_read_only_and_another_its_own():
     # the module, not the function of the same name the package exports
     mm = importlib.import_module("controllers.estimation.multirate_model")
@@ -138,6 +137,7 @@ def test_a_model_seen_before_gets_its_steady_state_kept_read_only_and_another_it
         assert np.array_equal(kept, computed)  # bit for bit: the cache changes no number
     noisier = mm.periodic_kalman_gains(multirate_model(replace(RIG, Sw=2 * RIG.Sw)))
     assert noisier is not first and not np.array_equal(noisier.gains, first.gains)
+
 
 def _simulate(rng, steps, r_ref):
     """Exact sampled linear plant under u = -K (x - [0, 0, r_ref(t), 0]), with rig sensors.
