@@ -139,6 +139,18 @@ def test_a_model_seen_before_gets_its_steady_state_kept_read_only_and_another_it
     assert noisier is not first and not np.array_equal(noisier.gains, first.gains)
 
 
+def test_the_kept_steady_states_are_bounded_the_oldest_dropped_first(monkeypatch):
+    mm = importlib.import_module("controllers.estimation.multirate_model")
+    monkeypatch.setattr(mm, "_steady_states", {})
+    monkeypatch.setattr(mm, "_STEADY_STATES_KEPT", 2)
+    models = [multirate_model(replace(RIG, Sw=k * RIG.Sw)) for k in (1, 2, 3)]
+    first, second, _ = (mm.periodic_kalman_gains(m) for m in models)
+    assert len(mm._steady_states) == 2
+    assert mm.periodic_kalman_gains(models[1]) is second  # still kept
+    again = mm.periodic_kalman_gains(models[0])  # dropped when the third came: computed anew
+    assert again is not first and np.array_equal(again.gains, first.gains)
+
+
 def _simulate(rng, steps, r_ref):
     """Exact sampled linear plant under u = -K (x - [0, 0, r_ref(t), 0]), with rig sensors.
 

@@ -10,6 +10,7 @@ halves of the filter's Riccati recursion (:func:`correct_covariance`,
 :class:`~controllers.estimation.fixed_gain_kalman.FixedGainKalman`.
 """
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -223,9 +224,11 @@ class PeriodicKalmanGains:
 
 
 #: Steady states already computed in this process (:func:`periodic_kalman_gains`), by
-#: their model's bytes; the oldest is dropped past :data:`_STEADY_STATES_KEPT`.
+#: their model's bytes; the oldest is dropped past :data:`_STEADY_STATES_KEPT`. The lock
+#: guards the bookkeeping, for a caller that designs on several threads, not the work.
 _steady_states: dict[tuple, PeriodicKalmanGains] = {}
 _STEADY_STATES_KEPT = 64
+_steady_states_lock = threading.Lock()
 
 
 def periodic_kalman_gains(
@@ -265,11 +268,15 @@ def periodic_kalman_gains(
         rtol,
         max_cycles,
     )
-    if key not in _steady_states:
+    with _steady_states_lock:
+        kept = _steady_states.get(key)
+    if kept is not None:
+        return kept
+    steady = _iterate_to_steady_state(model, rtol, max_cycles)
+    with _steady_states_lock:
         if len(_steady_states) >= _STEADY_STATES_KEPT:
-            _steady_states.pop(next(iter(_steady_states)), None)
-        _steady_states[key] = _iterate_to_steady_state(model, rtol, max_cycles)
-    return _steady_states[key]
+            del _steady_states[next(iter(_steady_states))]
+        return _steady_states.setdefault(key, steady)
 
 
 def _iterate_to_steady_state(
