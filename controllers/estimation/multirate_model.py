@@ -261,9 +261,8 @@ def periodic_kalman_gains(
     DesignError
         If the recursion has not converged after ``max_cycles`` cycles.
     """
-    key = (
+    key = (  # Phi's bytes fix the size too: it is square, of float64
         model.r_period_steps,
-        model.Phi.shape,
         *(a.tobytes() for a in (model.Phi, model.Qd, model.H, model.variances)),
         rtol,
         max_cycles,
