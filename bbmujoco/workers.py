@@ -1,12 +1,18 @@
 """Independent tasks on worker processes, their results in the tasks' order.
 
 One interface, two executors (both a :class:`concurrent.futures.Executor`): by default a
-local pool of spawned processes, or, given a scheduler address, the workers of a Dask
+local pool of worker processes, or, given a scheduler address, the workers of a Dask
 distributed scheduler through its client's executor (:func:`in_order`). The tasks are
 submitted in order and their results come back in that order, whoever runs them.
 
-Local workers are spawned, not forked: a fresh interpreter holds no OpenGL context or MuJoCo
-callback of the parent. They ignore Ctrl-C, which the parent handles by stopping the pool.
+Local workers are forked from a fork server, not from the caller: the server is a fresh
+interpreter, started at the first pool, that holds no OpenGL context, thread or MuJoCo callback
+of the caller, only the heavy libraries every task imports (:data:`PRELOADED`), so a worker
+starts in milliseconds instead of importing them again (seconds; docs/speed.md). Each worker
+gets the caller's ``sys.path`` and working folder (multiprocessing sends them with every
+process it starts) and its environment as the pool starts, and imports everything else, a
+user's controller module included, afresh, as a spawned one would. Workers ignore Ctrl-C,
+which the parent handles by stopping the pool.
 A Dask worker that dies while it runs a task has that task rescheduled on another worker by
 the scheduler (up to its ``distributed.scheduler.allowed-failures``, 3 by default), so its
 result is neither lost nor counted twice. Dask's workers must have the same bbmujoco
@@ -17,6 +23,7 @@ from __future__ import annotations
 
 import importlib.util
 import multiprocessing
+import os
 import re
 import signal
 from collections.abc import Callable, Iterator, Sequence
@@ -26,7 +33,7 @@ from typing import Any
 
 from bbmujoco.errors import ComputationFailed, UserError
 
-__all__ = ["DASK_HINT", "check_scheduler", "in_order"]
+__all__ = ["DASK_HINT", "PRELOADED", "check_scheduler", "in_order"]
 
 #: What to install for ``--scheduler``.
 DASK_HINT = "pip install 'bbmujoco[dask]'"
@@ -35,6 +42,24 @@ DASK_HINT = "pip install 'bbmujoco[dask]'"
 CONNECT_TIMEOUT = 10.0
 
 _ADDRESS = re.compile(r"[a-z][a-z0-9+]*://\S+")
+
+#: What the fork server imports once, for every local worker forked from it: the third-party
+#: libraries behind the tasks (python-control alone takes seconds: scipy.signal, scipy.stats,
+#: matplotlib.pyplot). Nothing of bbmujoco or a user's, which each worker imports as it
+#: unpickles its task, nor MuJoCo, which reads ``MUJOCO_GL`` as it is imported (and takes
+#: a fraction of a second); a library not installed is skipped. What these read from the
+#: environment as they are imported (``OPENBLAS_NUM_THREADS``, ``MPLBACKEND``) is the
+#: server's, the caller's when the first pool started.
+PRELOADED = (
+    "numpy",
+    "scipy.linalg",
+    "scipy.optimize",
+    "scipy.signal",
+    "scipy.stats",
+    "matplotlib.pyplot",
+    "control",
+    "osqp",
+)
 
 
 def check_scheduler(address: str) -> str:
@@ -53,8 +78,14 @@ def check_scheduler(address: str) -> str:
     return address
 
 
-def _ignore_ctrl_c() -> None:
-    """In a worker: leave Ctrl-C to the main process, which stops the pool."""
+def _start_worker(environment: dict[str, str]) -> None:
+    """In a worker: take the caller's ``environment``; leave Ctrl-C to it, which stops the pool.
+
+    The fork server's environment is the caller's when the server started; a variable set or
+    removed since then reaches the worker here.
+    """
+    os.environ.clear()
+    os.environ.update(environment)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
@@ -64,9 +95,12 @@ def _executor(
 ) -> Iterator[tuple[Executor, tuple[type[BaseException], ...]]]:
     """The executor to run on, and the exceptions that mean a worker died for good."""
     if scheduler is None:
-        context = multiprocessing.get_context("spawn")
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(list(PRELOADED))  # once the server runs, it stays
         workers = max(1, min(jobs, tasks))
-        with ProcessPoolExecutor(workers, mp_context=context, initializer=_ignore_ctrl_c) as pool:
+        with ProcessPoolExecutor(
+            workers, context, initializer=_start_worker, initargs=(dict(os.environ),)
+        ) as pool:
             yield pool, (BrokenExecutor,)
         return
     check_scheduler(scheduler)

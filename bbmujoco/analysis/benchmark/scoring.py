@@ -1,6 +1,6 @@
 """Scoring: every controller on the same cases of the suite, in worker processes.
 
-Cases run in spawned worker processes, each building its controller from its
+Cases run in worker processes, each building its controller from its
 :class:`~bbmujoco.analysis.controller_spec.ControllerSpec`; the results come back in a fixed
 order, so every number but the solve times is the same whatever the number of processes.
 The solve time is that of the controller's ``command()``, per control period, over every
