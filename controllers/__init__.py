@@ -21,8 +21,9 @@ What it holds, by module (every name below is exported here too):
   (:func:`design_lqe`, :class:`ObserverDesign`) and the sensors' noise
   (:data:`C_MEASURED`, :data:`ENCODER_QUANTUM`, :func:`quantization_variance`); the
   multi-rate model and its steady state (:func:`multirate_model`, :class:`MultiRateModel`,
-  :func:`periodic_kalman_gains`, :class:`PeriodicKalmanGains`, :func:`correct_covariance`,
-  :func:`predict_covariance`, :func:`reading_rows`, :data:`ROW_THETA`, :data:`ROW_R`); the
+  :func:`periodic_kalman_gains`, :func:`lifted_steady_prior`, :class:`PeriodicKalmanGains`,
+  :func:`correct_covariance`, :func:`predict_covariance`, :func:`reading_rows`,
+  :data:`ROW_THETA`, :data:`ROW_R`); the
   filters' base :class:`MultiRateEstimator` (:class:`FusedLayout`, :class:`WorkingVector`,
   :data:`PredictionCorrection`); the filters :class:`MultiRateKalman` and
   :class:`FixedGainKalman` (:class:`TableKey`); the extended prediction
@@ -89,6 +90,7 @@ from controllers.estimation import (
     WorkingVector,
     correct_covariance,
     design_lqe,
+    lifted_steady_prior,
     multirate_model,
     periodic_kalman_gains,
     predict_covariance,
@@ -194,6 +196,7 @@ __all__ = [
     "design_lqr",
     "gramian_integral",
     "kalman_loop",
+    "lifted_steady_prior",
     "loop_margins",
     "loop_transfer",
     "lqr_weights",

@@ -11,15 +11,21 @@ from scipy.linalg import expm
 from controllers import (
     C_MEASURED,
     ENCODER_QUANTUM,
+    ROW_R,
+    ROW_THETA,
     DesignError,
     FixedGainKalman,
     MultiRateEstimator,
     MultiRateKalman,
     RigModel,
+    correct_covariance,
     design_lqe,
     design_lqr,
+    lifted_steady_prior,
     multirate_model,
+    predict_covariance,
     quantization_variance,
+    reading_rows,
 )
 from controllers.estimation.base import FusedLayout
 from controllers.estimation.fixed_gain_kalman import TableKey
@@ -119,36 +125,46 @@ def test_periodic_steady_state_is_periodic(cls):
     assert np.all(np.diag(steady.P_post[0]) <= np.diag(steady.P_prior[0]))
 
 
-def test_a_model_seen_before_gets_its_steady_state_kept_read_only_and_another_its_own():
+def _one_cycle(model, P):
+    """The filter's Riccati recursion over one ultrasonic cycle, from the phase-0 prior P."""
+    for phase in range(model.r_period_steps):
+        rows = reading_rows(True, phase == 0)
+        _, posterior = correct_covariance(P, model.H[rows], model.variances[rows])
+        P = predict_covariance(model, posterior)
+    return P
+
+
+@pytest.mark.parametrize("delay", [0, DELAY])
+def test_the_lifted_riccati_solution_is_the_recursions_fixed_point(delay):
+    """A cycle of the recursion from the solved prior leaves it where it was, to rounding."""
+    model = multirate_model(replace(RIG, r_delay_steps=delay))
+    P = lifted_steady_prior(model)
+    assert np.all(np.linalg.eigvalsh(P) > -1e-12 * np.max(P))  # a covariance
+    change = np.max(np.abs(_one_cycle(model, P) - P)) / np.max(np.abs(P))
+    assert change < 1e-13  # the recursion from P = I stopped about 1e-11 away
+
+
+def test_without_the_solve_the_recursion_from_the_identity_reaches_the_same_steady_state(
+    monkeypatch,
+):
     # the module, not the function of the same name the package exports
     mm = importlib.import_module("controllers.estimation.multirate_model")
     model = multirate_model(RIG)
-    first = mm.periodic_kalman_gains(model)
-    again = mm.periodic_kalman_gains(multirate_model(RIG))  # equal arrays, new objects
-    assert again is first
-    with pytest.raises(ValueError, match="read-only"):
-        first.gains[0, 0, 0] = 1.0
-    fresh = mm._iterate_to_steady_state(model, 1e-12, 100_000)
-    for kept, computed in zip(
-        (first.gains, first.P_prior, first.P_post),
-        (fresh.gains, fresh.P_prior, fresh.P_post),
-        strict=True,
-    ):
-        assert np.array_equal(kept, computed)  # bit for bit: the cache changes no number
-    noisier = mm.periodic_kalman_gains(multirate_model(replace(RIG, Sw=2 * RIG.Sw)))
-    assert noisier is not first and not np.array_equal(noisier.gains, first.gains)
+    solved = mm.periodic_kalman_gains(model)
 
+    def no_solution(model):
+        raise np.linalg.LinAlgError("no stable deflating subspace")
 
-def test_the_kept_steady_states_are_bounded_the_oldest_dropped_first(monkeypatch):
-    mm = importlib.import_module("controllers.estimation.multirate_model")
-    monkeypatch.setattr(mm, "_steady_states", {})
-    monkeypatch.setattr(mm, "_STEADY_STATES_KEPT", 2)
-    models = [multirate_model(replace(RIG, Sw=k * RIG.Sw)) for k in (1, 2, 3)]
-    first, second, _ = (mm.periodic_kalman_gains(m) for m in models)
-    assert len(mm._steady_states) == 2
-    assert mm.periodic_kalman_gains(models[1]) is second  # still kept
-    again = mm.periodic_kalman_gains(models[0])  # dropped when the third came: computed anew
-    assert again is not first and np.array_equal(again.gains, first.gains)
+    monkeypatch.setattr(mm, "lifted_steady_prior", no_solution)
+    # some 400 cycles from P = I, to a tighter stop than the default (whose 1e-12 of the
+    # largest entry, the velocity's variance, leaves the ultrasonic's gains 3e-6 away)
+    iterated = mm.periodic_kalman_gains(model, rtol=1e-15)
+    for reading in (ROW_THETA, ROW_R):
+        a, b = solved.gains[..., reading], iterated.gains[..., reading]
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-7 * np.max(np.abs(b)))
+    for a, b in ((solved.P_prior, iterated.P_prior), (solved.P_post, iterated.P_post)):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.max(np.abs(b)))
+    assert not np.array_equal(solved.gains, iterated.gains)  # two ways, not one run twice
 
 
 def _simulate(rng, steps, r_ref):

@@ -11,7 +11,8 @@ Modules:
   :data:`ENCODER_QUANTUM`, :func:`quantization_variance`);
 * :mod:`~controllers.estimation.multirate_model`: the augmented discrete model with the
   ultrasonic's shift register (:func:`multirate_model`), the halves of the filter's Riccati
-  recursion and their periodic steady state (:func:`periodic_kalman_gains`);
+  recursion and their periodic steady state (:func:`periodic_kalman_gains`, solved as one
+  lifted Riccati equation by :func:`lifted_steady_prior`);
 * :mod:`~controllers.estimation.base`: :class:`MultiRateEstimator`, the filters' common
   base, with its working vector (:class:`FusedLayout`, :class:`WorkingVector`);
 * :mod:`~controllers.estimation.multirate_kalman`: :class:`MultiRateKalman`, the full
@@ -47,6 +48,7 @@ from controllers.estimation.multirate_model import (
     MultiRateModel,
     PeriodicKalmanGains,
     correct_covariance,
+    lifted_steady_prior,
     multirate_model,
     periodic_kalman_gains,
     predict_covariance,
@@ -77,6 +79,7 @@ __all__ = [
     "WorkingVector",
     "correct_covariance",
     "design_lqe",
+    "lifted_steady_prior",
     "multirate_model",
     "periodic_kalman_gains",
     "predict_covariance",

@@ -371,4 +371,3 @@ class MultiRateEstimator(ABC):
             optional_measurement(y_theta, "y_theta"),
             optional_measurement(y_r, "y_r"),
         )
-

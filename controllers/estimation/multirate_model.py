@@ -5,15 +5,16 @@ periods, delayed by ``r_delay_steps`` periods (its 110 ms response time), the de
 by state augmentation (see :func:`multirate_model`). This module holds the model, the two
 halves of the filter's Riccati recursion (:func:`correct_covariance`,
 :func:`predict_covariance`) and their periodic steady state
-(:func:`periodic_kalman_gains`); the filters that run on them are
+(:func:`periodic_kalman_gains`, from the Riccati equation of a cycle lifted to one step,
+:func:`lifted_steady_prior`); the filters that run on them are
 :class:`~controllers.estimation.multirate_kalman.MultiRateKalman` and
 :class:`~controllers.estimation.fixed_gain_kalman.FixedGainKalman`.
 """
 
-import threading
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 from numpy.typing import NDArray
 
 from controllers.discretize import gramian_integral, zoh
@@ -27,6 +28,7 @@ __all__ = [
     "MultiRateModel",
     "PeriodicKalmanGains",
     "correct_covariance",
+    "lifted_steady_prior",
     "multirate_model",
     "periodic_kalman_gains",
     "predict_covariance",
@@ -199,6 +201,57 @@ def predict_covariance(model: MultiRateModel, P: NDArray[np.float64]) -> NDArray
     return 0.5 * (P_next + P_next.T)
 
 
+def lifted_steady_prior(model: MultiRateModel) -> NDArray[np.float64]:
+    """Solve for the filter's steady prior covariance at phase 0, one cycle as one step.
+
+    Over an ultrasonic cycle of ``N = r_period_steps`` base periods the filter reads
+    ``y_j = H_j z_j + v_j`` at each phase ``j`` (``H_0`` both rows, the others the
+    encoder's) and predicts ``z_{j+1} = Phi z_j + w_j``. Seen from phase 0, the cycle is one
+    step of a lifted system: ``z_N = Phi^N z_0 + M w``, ``Y = O z_0 + G w + v``, with ``w``
+    and ``v`` the cycle's stacked process and reading noises, ``O`` the rows ``H_j Phi^j``,
+    ``M`` the blocks ``Phi^(N-1-i)`` and ``G`` the blocks ``H_j Phi^(j-1-i)`` (``i < j``).
+    The Kalman filter's correct-and-predict steps over the cycle are the one-step predictor
+    of that system, whose process and reading noises are correlated (``G w`` is in both), so
+    the steady prior is the stabilizing solution of its discrete algebraic Riccati
+    equation with the cross-covariance ``S = M Qw G^T``, solved by scipy.
+
+    Parameters
+    ----------
+    model : MultiRateModel
+        The filter model.
+
+    Returns
+    -------
+    ndarray, shape (4 + D, 4 + D)
+        The prior error covariance at phase 0, state units squared.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If the Riccati equation's solver finds no solution.
+    """
+    Phi, N, n = model.Phi, model.r_period_steps, len(model.Phi)
+    H = [model.H[reading_rows(True, phase == 0)] for phase in range(N)]
+    powers = [np.eye(n)]  # Phi^0 .. Phi^N
+    for _ in range(N):
+        powers.append(Phi @ powers[-1])
+    O = np.vstack([H_j @ powers[j] for j, H_j in enumerate(H)])
+    M = np.hstack([powers[N - 1 - i] for i in range(N)])
+    G = np.vstack(
+        [
+            np.hstack(
+                [H_j @ powers[j - 1 - i] if i < j else np.zeros((len(H_j), n)) for i in range(N)]
+            )
+            for j, H_j in enumerate(H)
+        ]
+    )
+    Qw = np.kron(np.eye(N), model.Qd)
+    Rv = np.diag(np.concatenate([model.variances[reading_rows(True, j == 0)] for j in range(N)]))
+    Q, R, S = M @ Qw @ M.T, G @ Qw @ G.T + Rv, M @ Qw @ G.T
+    P = scipy.linalg.solve_discrete_are(powers[N].T, O.T, 0.5 * (Q + Q.T), 0.5 * (R + R.T), s=S)
+    return 0.5 * (P + P.T)
+
+
 @dataclass(frozen=True)
 class PeriodicKalmanGains:
     """Steady state of the multi-rate filter over one ultrasonic cycle.
@@ -223,23 +276,19 @@ class PeriodicKalmanGains:
     P_post: NDArray[np.float64]
 
 
-#: Steady states already computed in this process (:func:`periodic_kalman_gains`), by
-#: their model's bytes; the oldest is dropped past :data:`_STEADY_STATES_KEPT`. The lock
-#: guards the bookkeeping, for a caller that designs on several threads, not the work.
-_steady_states: dict[tuple, PeriodicKalmanGains] = {}
-_STEADY_STATES_KEPT = 64
-_steady_states_lock = threading.Lock()
-
-
 def periodic_kalman_gains(
     model: MultiRateModel, rtol: float = 1e-12, max_cycles: int = 100_000
 ) -> PeriodicKalmanGains:
-    """Iterate the filter's Riccati recursion to its periodic steady state.
+    """Return the filter's periodic steady state: its Riccati recursion's fixed point.
 
-    The recursion takes a few thousand small matrix steps (about 0.2-0.4 s), and the same
-    model is designed again and again (each LQG, each case of a benchmark), so the result
-    is kept per model, keyed by the bytes of everything the recursion reads: a model seen
-    before gets the very arrays computed for it, read-only.
+    The fixed point is solved for directly (:func:`lifted_steady_prior`, a few
+    milliseconds) and the recursion run from it, a cycle at a time, until a cycle changes
+    the phase-0 prior by less than ``rtol`` of its largest entry: one cycle when the solve
+    is as exact as it is here (a change of about 4e-15). From ``P = I`` the recursion takes
+    some 300 cycles, a few thousand small steps, to stop, about 1e-11 of the largest entry
+    (the velocity's variance) away, which leaves the ultrasonic's gains 3e-6 away. Where the
+    solve finds no solution, the recursion starts from ``P = I``: it reaches the same fixed
+    point from any start, only slower.
 
     Parameters
     ----------
@@ -261,27 +310,6 @@ def periodic_kalman_gains(
     DesignError
         If the recursion has not converged after ``max_cycles`` cycles.
     """
-    key = (  # Phi's bytes fix the size too: it is square, of float64
-        model.r_period_steps,
-        *(a.tobytes() for a in (model.Phi, model.Qd, model.H, model.variances)),
-        rtol,
-        max_cycles,
-    )
-    with _steady_states_lock:
-        kept = _steady_states.get(key)
-    if kept is not None:
-        return kept
-    steady = _iterate_to_steady_state(model, rtol, max_cycles)
-    with _steady_states_lock:
-        if len(_steady_states) >= _STEADY_STATES_KEPT:
-            del _steady_states[next(iter(_steady_states))]
-        return _steady_states.setdefault(key, steady)
-
-
-def _iterate_to_steady_state(
-    model: MultiRateModel, rtol: float, max_cycles: int
-) -> PeriodicKalmanGains:
-    """:func:`periodic_kalman_gains` computed: the recursion from ``P = I``, arrays read-only."""
     N, n = model.r_period_steps, len(model.Phi)
     gains = np.zeros((N, n, 2))
     P_prior = np.zeros((N, n, n))
@@ -292,7 +320,10 @@ def _iterate_to_steady_state(
     for phase in range(N):
         rows = reading_rows(True, phase == 0)
         readings.append((rows, model.H[rows], np.diag(model.variances[rows])))
-    P = np.eye(n)
+    try:
+        P = lifted_steady_prior(model)
+    except np.linalg.LinAlgError:  # the solver's QZ found no stable deflating subspace
+        P = eye
     for _ in range(max_cycles):
         start = P
         for phase, (rows, H, R) in enumerate(readings):
@@ -301,7 +332,5 @@ def _iterate_to_steady_state(
             gains[phase][:, rows] = gain
             P = predict_covariance(model, P_post[phase])
         if np.max(np.abs(P - start)) <= rtol * np.max(np.abs(P)):
-            for steady in (gains, P_prior, P_post):
-                steady.flags.writeable = False
             return PeriodicKalmanGains(gains=gains, P_prior=P_prior, P_post=P_post)
     raise DesignError(f"the multi-rate Riccati recursion did not converge in {max_cycles} cycles")
