@@ -23,11 +23,11 @@ What it holds, by module (every name below is exported here too):
   multi-rate model and its steady state (:func:`multirate_model`, :class:`MultiRateModel`,
   :func:`periodic_kalman_gains`, :func:`lifted_steady_prior`, :class:`PeriodicKalmanGains`,
   :func:`correct_covariance`, :func:`predict_covariance`, :func:`reading_rows`,
-  :data:`ROW_THETA`, :data:`ROW_R`); the
-  filters' base :class:`MultiRateEstimator` (:class:`FusedLayout`, :class:`WorkingVector`,
-  :data:`PredictionCorrection`); the filters :class:`MultiRateKalman` and
-  :class:`FixedGainKalman` (:class:`TableKey`); the extended prediction
-  :class:`ModelResidual`; :class:`OnEstimate`, any full-state controller on the estimate.
+  :data:`ROW_THETA`, :data:`ROW_R`); the filters' base :class:`MultiRateEstimator`
+  (:class:`FusedLayout`, :class:`WorkingVector`, :data:`PredictionCorrection`); the filters
+  :class:`MultiRateKalman` and :class:`FixedGainKalman` (:class:`TableKey`); the extended
+  prediction :class:`ModelResidual`; :class:`OnEstimate`, any full-state controller on the
+  estimate.
 * Tracking. :mod:`~controllers.trajectory`: rest-to-rest plans (:class:`RestToRest`,
   :class:`StepPlanner`); :mod:`~controllers.dynamics_map`: :class:`DynamicsMap`, a model's
   derivative and Jacobian over a grid; :mod:`~controllers.schedule`: gain scheduling
