@@ -29,7 +29,9 @@ def test_a_worker_sees_the_callers_context_of_now_not_of_the_servers_start(tmp_p
     monkeypatch.delenv(variable, raising=False)
     first = list(in_order(_what_the_worker_sees, task * 2, 2, "a test"))  # the server runs now
 
-    (code / f"{module}.py").write_text("VALUE = 2\n")  # edited, as a user edits a controller
+    # edited, as a user edits a controller (to another length: a cached .pyc of the same
+    # size and second would still pass for the source)
+    (code / f"{module}.py").write_text("VALUE = 2  # edited\n")
     monkeypatch.chdir(second_folder)
     monkeypatch.setenv(variable, "set after the server started")
     second = list(in_order(_what_the_worker_sees, task * 2, 2, "a test"))
