@@ -136,12 +136,20 @@ def _one_cycle(model, P):
 
 @pytest.mark.parametrize("delay", [0, DELAY])
 def test_the_lifted_riccati_solution_is_the_recursions_fixed_point(delay):
-    """A cycle of the recursion from the solved prior leaves it where it was, to rounding."""
+    """300 cycles of the recursion from the solved prior leave it where it was.
+
+    Each entry is measured on its own scale, sqrt(P_ii P_jj): on the largest entry's alone
+    the recursion from P = I looked converged (1e-11) while the ultrasonic's gains were
+    still 3e-6 away.
+    """
     model = multirate_model(replace(RIG, r_delay_steps=delay))
     P = lifted_steady_prior(model)
     assert np.all(np.linalg.eigvalsh(P) > -1e-12 * np.max(P))  # a covariance
-    change = np.max(np.abs(_one_cycle(model, P) - P)) / np.max(np.abs(P))
-    assert change < 1e-13  # the recursion from P = I stopped about 1e-11 away
+    converged = P
+    for _ in range(300):
+        converged = _one_cycle(model, converged)
+    scale = np.sqrt(np.outer(np.diag(converged), np.diag(converged)))
+    assert np.max(np.abs(P - converged) / scale) < 1e-8  # 1.1e-9 and 7e-11 measured
 
 
 def test_without_the_solve_the_recursion_from_the_identity_reaches_the_same_steady_state(

@@ -284,11 +284,13 @@ def periodic_kalman_gains(
     The fixed point is solved for directly (:func:`lifted_steady_prior`, a few
     milliseconds) and the recursion run from it, a cycle at a time, until a cycle changes
     the phase-0 prior by less than ``rtol`` of its largest entry: one cycle on the rigs'
-    models, where the solve is exact to rounding (a cycle changes it by about 4e-15). From
-    ``P = I`` the recursion takes some 300 cycles, a few thousand small steps, to stop,
-    about 1e-11 of the largest entry (the velocity's variance) away, which leaves the
-    ultrasonic's gains 3e-6 away. Where the solve finds no solution, the recursion starts
-    from ``P = I``: it reaches the same fixed point from any start, only slower.
+    models (a change of about 4e-15), which leaves the ultrasonic's gains within 3e-10 of
+    the fully converged recursion on the report's rig and 7e-9 on the BB01. From ``P = I``
+    the recursion takes some 300 cycles, a few thousand small steps, to meet the same
+    test, and stops with those gains 3e-6 and 2.4e-3 away: the test reads the largest
+    entry, the velocity's variance, and the ball's are far smaller. Where the solve finds
+    no solution, the recursion starts from ``P = I``: it reaches the same fixed point from
+    any start, only slower.
 
     Parameters
     ----------
