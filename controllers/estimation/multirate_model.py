@@ -201,6 +201,11 @@ def predict_covariance(model: MultiRateModel, P: NDArray[np.float64]) -> NDArray
     return 0.5 * (P_next + P_next.T)
 
 
+def _cycle_rows(model: MultiRateModel) -> list[list[int]]:
+    """The rows of :attr:`MultiRateModel.H` read at each phase of a cycle (both at phase 0)."""
+    return [reading_rows(True, phase == 0) for phase in range(model.r_period_steps)]
+
+
 def lifted_steady_prior(model: MultiRateModel) -> NDArray[np.float64]:
     """Solve for the filter's steady prior covariance at phase 0, one cycle as one step.
 
@@ -231,7 +236,8 @@ def lifted_steady_prior(model: MultiRateModel) -> NDArray[np.float64]:
         If the Riccati equation's solver finds no solution.
     """
     Phi, N, n = model.Phi, model.r_period_steps, len(model.Phi)
-    H = [model.H[reading_rows(True, phase == 0)] for phase in range(N)]
+    cycle = _cycle_rows(model)
+    H = [model.H[rows] for rows in cycle]
     powers = [np.eye(n)]  # Phi^0 .. Phi^N
     for _ in range(N):
         powers.append(Phi @ powers[-1])
@@ -246,7 +252,7 @@ def lifted_steady_prior(model: MultiRateModel) -> NDArray[np.float64]:
         ]
     )
     Qw = np.kron(np.eye(N), model.Qd)
-    Rv = np.diag(np.concatenate([model.variances[reading_rows(True, j == 0)] for j in range(N)]))
+    Rv = np.diag(np.concatenate([model.variances[rows] for rows in cycle]))
     Q, R, S = M @ Qw @ M.T, G @ Qw @ G.T + Rv, M @ Qw @ G.T
     P = scipy.linalg.solve_discrete_are(powers[N].T, O.T, 0.5 * (Q + Q.T), 0.5 * (R + R.T), s=S)
     return 0.5 * (P + P.T)
@@ -318,10 +324,9 @@ def periodic_kalman_gains(
     P_post = np.zeros((N, n, n))
     # each phase's readings (rows, H, R) and the identity built once, not every period
     eye = np.eye(n)
-    readings = []
-    for phase in range(N):
-        rows = reading_rows(True, phase == 0)
-        readings.append((rows, model.H[rows], np.diag(model.variances[rows])))
+    readings = [
+        (rows, model.H[rows], np.diag(model.variances[rows])) for rows in _cycle_rows(model)
+    ]
     try:
         P = lifted_steady_prior(model)
     except np.linalg.LinAlgError:  # the solver's QZ found no stable deflating subspace
